@@ -1,0 +1,1 @@
+"""The motionkit command-line application (installed as ``motionkit_cli``)."""

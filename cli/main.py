@@ -1,0 +1,55 @@
+"""``motionkit`` click application: the group and the registration of its commands.
+
+Each command lives in its own module; errors meant for the user are raised as
+:class:`click.ClickException` (one line, exit status 1) or
+:class:`motionkit.MotionkitError` (turned into one by :func:`main`).
+"""
+
+from __future__ import annotations
+
+import sys
+
+import click
+
+from motionkit import MotionkitError, __version__
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(__version__, prog_name="motionkit")
+def cli() -> None:
+    """motionkit: motion datasets to HumanML3D arrays, and motion metrics."""
+
+
+def _register() -> None:
+    # Imported here so that ``motionkit --help`` lists every command while each
+    # module stays independent of the others.
+    from . import convert_cmd, demo_cmd, eval_cmd, features_cmd
+
+    cli.add_command(features_cmd.features)
+    cli.add_command(convert_cmd.convert)
+    cli.add_command(eval_cmd.eval_command)
+    cli.add_command(demo_cmd.demo)
+
+
+_register()
+
+
+def main(argv=None) -> None:
+    """Console-script entry point: library errors become one-line messages."""
+    try:
+        cli.main(args=argv, prog_name="motionkit", standalone_mode=False)
+    except click.exceptions.Abort:
+        click.echo("Aborted.", err=True)
+        sys.exit(1)
+    except click.ClickException as error:
+        error.show()
+        sys.exit(error.exit_code)
+    except MotionkitError as error:
+        click.echo(f"Error: {error}", err=True)
+        sys.exit(1)
+    except SystemExit:
+        raise
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()

@@ -1,0 +1,107 @@
+"""Validators used at the public boundary (in the spirit of ``librosa.util``).
+
+Each validator either returns the (possibly converted) array or raises
+:class:`motionkit.ParameterError` with a message that states what was expected.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .exceptions import ParameterError
+
+#: Largest plausible distance (metres) of any joint from the first-frame root of
+#: a human motion clip.  Larger values almost always mean centimetres or a
+#: missing ``smpl_scaling``.
+MAX_PLAUSIBLE_EXTENT_M = 50.0
+
+
+def valid_finite(array: np.ndarray, name: str) -> None:
+    """Raise if ``array`` holds NaN or infinity."""
+    if not np.all(np.isfinite(array)):
+        bad = np.argwhere(~np.isfinite(array))
+        raise ParameterError(
+            f"{name} contains NaN or inf values ({len(bad)} entries, first at index "
+            f"{tuple(int(i) for i in bad[0])}); expected finite numbers"
+        )
+
+
+def valid_joints(
+    joints,
+    *,
+    name: str = "joints",
+    min_joints: int = 1,
+    min_frames: int = 1,
+    batched: bool = False,
+) -> np.ndarray:
+    """Check a joint-position array of shape ``(T, J, 3)`` (or ``(..., T, J, 3)``).
+
+    Parameters
+    ----------
+    joints : array_like
+        Joint positions in metres.
+    name : str
+        Name used in error messages.
+    min_joints, min_frames : int
+        Smallest acceptable J and T.
+    batched : bool
+        Accept leading batch axes.
+
+    Returns
+    -------
+    np.ndarray
+        The input as a floating-point array (float32 input stays float32,
+        anything else becomes float64).
+    """
+    array = np.asarray(joints)
+    if array.dtype == object or not (
+        np.issubdtype(array.dtype, np.floating) or np.issubdtype(array.dtype, np.integer)
+    ):
+        raise ParameterError(f"{name} must be a numeric array, got dtype {array.dtype}")
+    if not np.issubdtype(array.dtype, np.floating):
+        array = array.astype(np.float64)
+    expected = "(..., T, J, 3)" if batched else "(T, J, 3)"
+    if (array.ndim < 3 if batched else array.ndim != 3) or array.shape[-1] != 3:
+        hint = ""
+        if array.ndim == 2 and array.shape[-1] % 3 == 0:
+            hint = f": reshape flat joints with .reshape(T, {array.shape[-1] // 3}, 3)"
+        elif array.ndim == 3 and array.shape[0] == 3:
+            hint = ": did you transpose to (3, ..., ...)?"
+        raise ParameterError(f"{name} must have shape {expected}, got {array.shape}{hint}")
+    if array.shape[-2] < min_joints:
+        raise ParameterError(
+            f"{name} must have at least {min_joints} joints, got shape {array.shape}"
+        )
+    if array.shape[-3] < min_frames:
+        raise ParameterError(
+            f"{name} must have at least {min_frames} frames, got shape {array.shape}"
+        )
+    valid_finite(array, name)
+    return array
+
+
+def valid_fps(fps, *, name: str = "fps") -> float:
+    """Check a frame rate (frames per second): a finite number > 0."""
+    try:
+        value = float(fps)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name} must be a positive number, got {fps!r}") from None
+    if not np.isfinite(value) or value <= 0:
+        raise ParameterError(f"{name} must be a positive number, got {fps!r}")
+    return value
+
+
+def valid_features(features, *, dim: int = 263, name: str = "features", batched: bool = True) -> np.ndarray:
+    """Check a feature array of shape ``(..., T, dim)``."""
+    array = np.asarray(features)
+    if not (np.issubdtype(array.dtype, np.floating) or np.issubdtype(array.dtype, np.integer)):
+        raise ParameterError(f"{name} must be a numeric array, got dtype {array.dtype}")
+    if not np.issubdtype(array.dtype, np.floating):
+        array = array.astype(np.float64)
+    if array.ndim < 2 or (not batched and array.ndim != 2) or array.shape[-1] != dim:
+        shape = "(..., T, %d)" % dim if batched else "(T, %d)" % dim
+        raise ParameterError(f"{name} must have shape {shape}, got {array.shape}")
+    if array.shape[-2] < 1:
+        raise ParameterError(f"{name} has no frames (shape {array.shape})")
+    valid_finite(array, name)
+    return array
