@@ -1,0 +1,110 @@
+"""Skeleton constants as named data: joint names, parents, chains and offsets.
+
+Conventions
+-----------
+Positions are in metres, y-up.  The first 22 joints of SMPL, SMPL-H and SMPL-X
+share names, order and parents, so ``joints[:, :22]`` of any of them is the
+HumanML3D body (``smplx/joint_names.py``; ``HumanML3D/paramUtil.py``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+#: SMPL's 24 joints, in model order.
+SMPL_JOINT_NAMES = (
+    "pelvis", "left_hip", "right_hip", "spine1", "left_knee", "right_knee",
+    "spine2", "left_ankle", "right_ankle", "spine3", "left_foot", "right_foot",
+    "neck", "left_collar", "right_collar", "head", "left_shoulder", "right_shoulder",
+    "left_elbow", "right_elbow", "left_wrist", "right_wrist", "left_hand", "right_hand",
+)
+
+#: Parent of each SMPL joint (``kintree_table[0]`` of the model, root = -1).
+SMPL_PARENTS = np.array(
+    [-1, 0, 0, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 9, 9, 12, 13, 14, 16, 17, 18, 19, 20, 21],
+    dtype=np.int64,
+)
+
+#: The 22 body joints used by HumanML3D (the first 22 SMPL / SMPL-X joints).
+HML_JOINT_NAMES = SMPL_JOINT_NAMES[:22]
+HML_NUM_JOINTS = 22
+
+#: Parents of the first 22 SMPL-X joints: identical to SMPL's first 22.
+SMPLX_BODY_PARENTS = SMPL_PARENTS[:22].copy()
+
+#: HumanML3D's kinematic chains (``paramUtil.t2m_kinematic_chain``): right leg,
+#: left leg, spine to head, right arm, left arm.  The arm chains start at
+#: spine3 (joint 9).
+T2M_KINEMATIC_CHAIN = (
+    (0, 2, 5, 8, 11),
+    (0, 1, 4, 7, 10),
+    (0, 3, 6, 9, 12, 15),
+    (9, 14, 17, 19, 21),
+    (9, 13, 16, 18, 20),
+)
+
+#: Parents implied by :data:`T2M_KINEMATIC_CHAIN` (equal to ``SMPL_PARENTS[:22]``).
+T2M_PARENTS = SMPL_PARENTS[:22].copy()
+
+#: Rest direction of every bone in HumanML3D's canonical frame
+#: (``paramUtil.t2m_raw_offsets``): +y up, +z forward, +x the body's left.
+T2M_RAW_OFFSETS = np.array(
+    [
+        [0, 0, 0], [1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, -1, 0],
+        [0, 1, 0], [0, -1, 0], [0, -1, 0], [0, 1, 0], [0, 0, 1], [0, 0, 1],
+        [0, 1, 0], [1, 0, 0], [-1, 0, 0], [0, 0, 1], [0, -1, 0], [0, -1, 0],
+        [0, -1, 0], [0, -1, 0], [0, -1, 0], [0, -1, 0],
+    ],
+    dtype=np.float64,
+)
+
+#: Bone lengths (metres) of the HumanML3D target skeleton: the distance of each
+#: joint to its parent on frame 0 of AMASS clip 000021 (``example_id`` of
+#: ``motion_representation.ipynb``), rounded to float32 as the reference does.
+#: Derived once from ``HumanML3D/joints/000021.npy``; see docs/representation.md.
+HML_TARGET_BONE_LENGTHS = np.array(
+    [
+        0.0, 0.10307393223047256, 0.10988342016935349, 0.13156823813915253,
+        0.3936232626438141, 0.3901881277561188, 0.14319021999835968,
+        0.4324330985546112, 0.42564353346824646, 0.05736473575234413,
+        0.14338184893131256, 0.14941902458667755, 0.21936005353927612,
+        0.13748674094676971, 0.14338286221027374, 0.1030392199754715,
+        0.13161404430866241, 0.12298443913459778, 0.25683990120887756,
+        0.26309171319007874, 0.26601195335388184, 0.2698764503002167,
+    ],
+    dtype=np.float64,
+)
+
+#: Target-skeleton bone vectors (22, 3): length x rest direction
+#: (``Skeleton.get_offsets_joints`` of the reference).
+HML_TARGET_OFFSETS = HML_TARGET_BONE_LENGTHS[:, None] * T2M_RAW_OFFSETS
+
+#: Joints that define the body's facing direction, in the reference's order:
+#: right hip, left hip, right shoulder, left shoulder.
+FACE_JOINTS = (2, 1, 17, 16)
+#: Left foot (ankle, toe) and right foot joints used for contact labels.
+LEFT_FOOT_JOINTS = (7, 10)
+RIGHT_FOOT_JOINTS = (8, 11)
+#: Right knee and right ankle: their bones (thigh, shin) give the leg length
+#: used to scale the root trajectory when retargeting.
+LEG_LENGTH_JOINTS = (5, 8)
+
+#: Left/right joint pairs of the 22-joint body (for mirroring).
+HML_LEFT_RIGHT_PAIRS = ((1, 2), (4, 5), (7, 8), (10, 11), (13, 14), (16, 17), (18, 19), (20, 21))
+
+
+def bone_lengths(joints: np.ndarray, parents=T2M_PARENTS) -> np.ndarray:
+    """Length of every bone, ``(..., J)`` with 0 for the root.
+
+    Parameters
+    ----------
+    joints : np.ndarray, shape (..., J, 3)
+        Joint positions in metres.
+    parents : array of int, shape (J,)
+        Parent index of each joint, -1 for the root.
+    """
+    parents = np.asarray(parents)
+    lengths = np.zeros(joints.shape[:-1])
+    child = np.arange(1, len(parents))
+    lengths[..., 1:] = np.linalg.norm(joints[..., child, :] - joints[..., parents[1:], :], axis=-1)
+    return lengths
