@@ -105,3 +105,24 @@ def valid_features(features, *, dim: int = 263, name: str = "features", batched:
         raise ParameterError(f"{name} has no frames (shape {array.shape})")
     valid_finite(array, name)
     return array
+
+
+def valid_feature_matrix(features, *, name: str = "features", min_rows: int = 1) -> np.ndarray:
+    """Check a set of feature vectors of shape ``(N, D)``, one row per sample.
+
+    Returns the input as float64 (metrics on feature sets are computed in
+    double precision, as the reference implementations do).
+    """
+    array = np.asarray(features)
+    if array.dtype == object or not (
+        np.issubdtype(array.dtype, np.floating) or np.issubdtype(array.dtype, np.integer)
+    ):
+        raise ParameterError(f"{name} must be a numeric array, got dtype {array.dtype}")
+    if array.ndim != 2:
+        raise ParameterError(f"{name} must have shape (N, D) (one row per sample), got {array.shape}")
+    if array.shape[0] < min_rows or array.shape[1] < 1:
+        raise ParameterError(
+            f"{name} must have at least {min_rows} rows and 1 column, got shape {array.shape}"
+        )
+    valid_finite(array, name)
+    return array.astype(np.float64, copy=False)

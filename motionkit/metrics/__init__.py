@@ -1,1 +1,4 @@
 """motionkit.metrics."""
+
+from .fid import fid, frechet_distance, normalize_by  # noqa: E402,F401
+from .diversity import diversity  # noqa: E402,F401
