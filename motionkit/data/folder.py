@@ -1,0 +1,252 @@
+"""Read-only access to a converted folder in the HumanML3D layout.
+
+Layout (EricGuo5513/HumanML3D ``README.md``, "Data Structure"; what
+``motionkit convert`` writes)::
+
+    new_joint_vecs/{id}.npy   (T, 263) float32 features at 20 FPS   required
+    Mean.npy, Std.npy         (263,) dataset statistics             required
+    train.txt val.txt test.txt all.txt ...  bare ids, one per line  at least one
+    new_joints/{id}.npy       (T, 22, 3) joint positions in metres  optional
+    texts/{id}.txt            caption#tok/POS ...#start#end lines   optional
+    audio_features/{id}.npy   (T, A) one row per feature frame      optional
+    index.csv, manifest.json  provenance                            optional
+
+Nothing here imports torch; arrays are plain numpy.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from ..exceptions import ParameterError
+from ..util import valid_finite
+from .captions import Caption, read_captions
+from .normalization import N_FEATURES, _valid_stats
+
+#: Frame rate of every array in a HumanML3D-layout folder.
+HML_FPS = 20.0
+
+FEATURES_DIR = "new_joint_vecs"
+JOINTS_DIR = "new_joints"
+TEXTS_DIR = "texts"
+AUDIO_DIR = "audio_features"
+
+
+def _npy_shape(path: Path) -> tuple[tuple[int, ...], np.dtype]:
+    """Shape and dtype of a ``.npy`` file, reading only its header."""
+    try:
+        with open(path, "rb") as handle:
+            version = np.lib.format.read_magic(handle)
+            if version == (1, 0):
+                shape, _, dtype = np.lib.format.read_array_header_1_0(handle)
+            else:
+                shape, _, dtype = np.lib.format.read_array_header_2_0(handle)
+    except FileNotFoundError:
+        raise
+    except (ValueError, OSError) as error:
+        raise ParameterError(f"{path} is not a readable .npy file: {error}") from None
+    return tuple(shape), np.dtype(dtype)
+
+
+class ConvertedFolder:
+    """A converted motion folder (HumanML3D layout), checked on opening.
+
+    Parameters
+    ----------
+    root : str or pathlib.Path
+        The folder.
+    fps : float, keyword-only
+        Frame rate of the arrays, used to turn caption spans (seconds) into
+        frames.  HumanML3D-layout folders are 20 FPS; when ``manifest.json``
+        has a numeric ``"fps"`` entry it must agree.
+
+    Attributes
+    ----------
+    root : pathlib.Path
+    mean, std : np.ndarray, shape (263,), float32
+        ``Mean.npy`` and ``Std.npy`` as stored (no ``feat_bias``; see
+        :func:`motionkit.data.training_std`).
+    manifest : dict
+        ``manifest.json`` when present, else ``{}``.
+    fps : float
+
+    Raises
+    ------
+    motionkit.ParameterError
+        When the folder lacks ``new_joint_vecs/``, ``Mean.npy``/``Std.npy`` or
+        any split list, or when the statistics have the wrong shape.
+
+    Examples
+    --------
+    >>> folder = ConvertedFolder("converted/aistpp")            # doctest: +SKIP
+    >>> ids = folder.split_ids("train")                          # doctest: +SKIP
+    >>> features = folder.load_features(ids[0])  # (T, 263)      # doctest: +SKIP
+    """
+
+    def __init__(self, root, *, fps: float = HML_FPS):
+        self.root = Path(root)
+        if not self.root.is_dir():
+            raise ParameterError(f"converted folder {self.root} does not exist or is not a folder")
+        missing = [
+            name
+            for name in (FEATURES_DIR, "Mean.npy", "Std.npy")
+            if not (self.root / name).exists()
+        ]
+        if missing:
+            raise ParameterError(
+                f"{self.root} is not a converted folder (HumanML3D layout): missing "
+                f"{', '.join(missing)}; expected new_joint_vecs/, Mean.npy, Std.npy and split lists "
+                "(train.txt, ...), as written by 'motionkit convert'"
+            )
+        if not self.available_splits():
+            raise ParameterError(
+                f"{self.root} has no split list: expected at least one of train.txt, val.txt, "
+                "test.txt, all.txt (bare ids, one per line)"
+            )
+        mean = np.load(self.root / "Mean.npy", allow_pickle=False)
+        std = np.load(self.root / "Std.npy", allow_pickle=False)
+        try:
+            self.mean, self.std = _valid_stats(mean, std)
+        except ParameterError as error:
+            raise ParameterError(f"{self.root}: Mean.npy/Std.npy: {error}") from None
+        manifest_path = self.root / "manifest.json"
+        self.manifest = {}
+        if manifest_path.is_file():
+            try:
+                self.manifest = json.loads(manifest_path.read_text(encoding="utf-8"))
+            except json.JSONDecodeError as error:
+                raise ParameterError(f"{manifest_path} is not valid JSON: {error}") from None
+        self.fps = float(fps)
+        manifest_fps = self.manifest.get("fps") if isinstance(self.manifest, dict) else None
+        if isinstance(manifest_fps, (int, float)) and abs(float(manifest_fps) - self.fps) > 1e-6:
+            raise ParameterError(
+                f"{manifest_path} says fps={manifest_fps}, but the reader was opened with fps={self.fps}"
+            )
+
+    def __repr__(self) -> str:
+        return f"ConvertedFolder({str(self.root)!r}, splits={self.available_splits()})"
+
+    # -- lists -------------------------------------------------------------
+    def available_splits(self) -> list[str]:
+        """Names of the split lists present (``train``, ``val``, ``test``, ``all``, ...)."""
+        return sorted(
+            path.stem
+            for path in self.root.glob("*.txt")
+            if path.is_file()
+        )
+
+    def split_ids(self, split: str) -> list[str]:
+        """Clip ids of a split list (``{split}.txt``), in file order.
+
+        Parameters
+        ----------
+        split : str
+            ``"train"``, ``"val"``, ``"test"``, ``"all"``, ``"train_val"``...
+
+        Returns
+        -------
+        list of str
+            Bare ids; blank lines are ignored, duplicates are refused.
+        """
+        path = self.root / f"{split}.txt"
+        if not path.is_file():
+            raise ParameterError(
+                f"split list {path} not found; available splits: {self.available_splits()}"
+            )
+        ids = [line.strip() for line in path.read_text(encoding="utf-8").splitlines() if line.strip()]
+        for clip_id in ids:
+            if "/" in clip_id or clip_id.endswith(".npy"):
+                raise ParameterError(
+                    f"{path}: ids must be bare names without folder or extension, got {clip_id!r}"
+                )
+        if len(set(ids)) != len(ids):
+            seen, duplicate = set(), None
+            for clip_id in ids:
+                if clip_id in seen:
+                    duplicate = clip_id
+                    break
+                seen.add(clip_id)
+            raise ParameterError(f"{path}: id {duplicate!r} is listed more than once")
+        return ids
+
+    @property
+    def has_texts(self) -> bool:
+        """Whether the folder has a ``texts/`` folder."""
+        return (self.root / TEXTS_DIR).is_dir()
+
+    @property
+    def has_audio(self) -> bool:
+        """Whether the folder has an ``audio_features/`` folder."""
+        return (self.root / AUDIO_DIR).is_dir()
+
+    # -- paths and shapes ----------------------------------------------------
+    def features_path(self, clip_id: str) -> Path:
+        return self.root / FEATURES_DIR / f"{clip_id}.npy"
+
+    def joints_path(self, clip_id: str) -> Path:
+        return self.root / JOINTS_DIR / f"{clip_id}.npy"
+
+    def audio_path(self, clip_id: str) -> Path:
+        return self.root / AUDIO_DIR / f"{clip_id}.npy"
+
+    def text_path(self, clip_id: str) -> Path:
+        return self.root / TEXTS_DIR / f"{clip_id}.txt"
+
+    def features_shape(self, clip_id: str) -> tuple[int, ...]:
+        """Shape of ``new_joint_vecs/{id}.npy`` (header only), checked to be (T, 263)."""
+        path = self.features_path(clip_id)
+        if not path.is_file():
+            raise ParameterError(f"features of clip {clip_id!r} not found: {path}")
+        shape, dtype = _npy_shape(path)
+        if len(shape) != 2 or shape[1] != N_FEATURES or shape[0] < 1:
+            raise ParameterError(f"{path} must have shape (T, {N_FEATURES}), got {shape}")
+        if not np.issubdtype(dtype, np.floating):
+            raise ParameterError(f"{path} must hold floating-point numbers, got dtype {dtype}")
+        return shape
+
+    def audio_shape(self, clip_id: str) -> tuple[int, ...]:
+        """Shape of ``audio_features/{id}.npy`` (header only), checked to be (T, A)."""
+        path = self.audio_path(clip_id)
+        if not path.is_file():
+            raise ParameterError(f"audio features of clip {clip_id!r} not found: {path}")
+        shape, dtype = _npy_shape(path)
+        if len(shape) != 2 or shape[0] < 1 or shape[1] < 1:
+            raise ParameterError(f"{path} must have shape (T, A), one row per feature frame; got {shape}")
+        if not np.issubdtype(dtype, np.floating):
+            raise ParameterError(f"{path} must hold floating-point numbers, got dtype {dtype}")
+        return shape
+
+    # -- loaders -------------------------------------------------------------
+    def load_features(self, clip_id: str) -> np.ndarray:
+        """Raw (un-normalised) features of a clip, shape (T, 263), float32."""
+        self.features_shape(clip_id)
+        features = np.load(self.features_path(clip_id), allow_pickle=False).astype(np.float32, copy=False)
+        valid_finite(features, str(self.features_path(clip_id)))
+        return features
+
+    def load_joints(self, clip_id: str) -> np.ndarray:
+        """Joint positions of a clip, shape (T, 22, 3), metres, float32."""
+        path = self.joints_path(clip_id)
+        if not path.is_file():
+            raise ParameterError(f"joints of clip {clip_id!r} not found: {path}")
+        joints = np.load(path, allow_pickle=False)
+        if joints.ndim != 3 or joints.shape[1:] != (22, 3):
+            raise ParameterError(f"{path} must have shape (T, 22, 3), got {joints.shape}")
+        return joints.astype(np.float32, copy=False)
+
+    def load_audio(self, clip_id: str) -> np.ndarray:
+        """Audio-feature rows of a clip, shape (T, A), float32, one row per feature frame."""
+        self.audio_shape(clip_id)
+        audio = np.load(self.audio_path(clip_id), allow_pickle=False).astype(np.float32, copy=False)
+        valid_finite(audio, str(self.audio_path(clip_id)))
+        return audio
+
+    def load_captions(self, clip_id: str) -> list[Caption]:
+        """Captions of a clip (``texts/{id}.txt``); raises when the file is missing."""
+        path = self.text_path(clip_id)
+        if not path.is_file():
+            raise ParameterError(f"captions of clip {clip_id!r} not found: {path}")
+        return read_captions(path)
