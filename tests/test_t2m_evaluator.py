@@ -183,3 +183,18 @@ def test_encode_tokens_layout():
         encode_tokens(["a/DET"], {"a": np.zeros(300)})
     with pytest.raises(ParameterError, match="word/POS"):
         encode_tokens(["a"], vectors)
+
+
+def test_encode_tokens_matches_reference_word_vectorizer(test_data_dir):
+    import json
+
+    with open(test_data_dir / "t2m" / "tokens_reference.json") as handle:
+        reference = json.load(handle)
+    vocab = np.load(test_data_dir / "t2m" / "tokens_vocab_vectors.npy")
+    vectors = dict(zip(reference["words"], vocab))
+    for case in reference["cases"]:
+        words, pos, length = encode_tokens(case["tokens"], vectors)
+        assert length == case["cap_len"], case["tokens"]
+        np.testing.assert_array_equal(words, vocab[case["vocab_rows"]])
+        np.testing.assert_array_equal(pos.argmax(axis=1), case["pos_index"])
+        np.testing.assert_array_equal(pos.sum(axis=1), 1.0)
