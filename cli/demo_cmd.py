@@ -1,9 +1,61 @@
-"""Placeholder: `motionkit demo` is being written (replace this module)."""
+"""``motionkit demo``: synthesise a small AIST++-layout corpus, convert it, print a summary.
+
+Runs on a fresh machine with no model files and no network.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
 
 import click
 
 
 @click.command("demo")
-def demo() -> None:
-    """Not implemented yet."""
-    raise click.ClickException("motionkit demo is not implemented yet")
+@click.option("--workdir", type=click.Path(file_okay=False),
+              help="Where to write the corpus (WORKDIR/aist) and the output (WORKDIR/out); default: a new temp folder.")
+@click.option("--sequences", "-n", type=click.IntRange(2, 200), default=8, show_default=True,
+              help="Number of synthetic dances.")
+@click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--jobs", "-j", type=click.IntRange(min=1), default=None, help="Worker processes (default: CPU cores, at most 4).")
+def demo(workdir, sequences, seed, jobs) -> None:
+    """Make a few seeded SMPL dances with click-track music, convert them, summarise."""
+    import numpy as np
+
+    from motionkit.convert.aistpp import aist_conversion
+    from motionkit.convert.demo import make_aist_corpus
+    from motionkit.convert.runner import run_conversion
+
+    from .convert_cmd import report_summary
+
+    base = Path(workdir) if workdir else Path(tempfile.mkdtemp(prefix="motionkit-demo-"))
+    corpus = base / "aist"
+    out = base / "out"
+    rng = np.random.default_rng(seed)
+    durations = [float(d) for d in rng.uniform(8.0, 12.0, sequences).round(1)]
+    if not (corpus / "motions").is_dir():
+        make_aist_corpus(corpus, durations=durations, seed=seed)
+    click.echo(f"synthetic AIST++ corpus: {corpus} ({sequences} dances, click-track music)", err=True)
+    jobs = jobs or max(1, min(4, os.cpu_count() or 1))
+    summary = run_conversion(aist_conversion(corpus, out), jobs=jobs)
+    report_summary(summary, source="aist++ (demo)")
+
+    index = (out / "index.csv").read_text(encoding="utf-8").splitlines()
+    click.echo(f"\n{'id':<28} {'split':<6} {'bpm':>5} {'frames':>6} {'root m/s':>8} {'contact':>7} {'beats/s':>7}")
+    for line in index[1:]:
+        fields = dict(zip(index[0].split(","), line.split(",")))
+        if fields["status"] != "ok":
+            click.echo(f"{fields['id']:<28} {fields['split']:<6} {fields['status']}")
+            continue
+        feats = np.load(out / "new_joint_vecs" / f"{fields['id']}.npy")
+        audio = np.load(out / "audio_features" / f"{fields['id']}.npy")
+        speed = float(np.linalg.norm(feats[:, 1:3], axis=1).mean() * 20)
+        click.echo(
+            f"{fields['id']:<28} {fields['split']:<6} {float(fields['bpm']):>5.0f} {int(fields['frames']):>6} "
+            f"{speed:>8.2f} {feats[:, 259:263].mean():>7.2f} {audio[:, 34].sum() / len(audio) * 20:>7.2f}"
+        )
+    click.echo(f"\noutput: {out}  (new_joint_vecs/, new_joints/, joints60/, texts/, audio_features/, "
+               "Mean.npy, Std.npy, splits, index.csv, manifest.json)")
+    if summary["errors"]:
+        raise click.exceptions.Exit(1)
