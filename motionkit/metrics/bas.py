@@ -1,0 +1,103 @@
+"""Beat alignment score (BAS) between music beats and motion beats.
+
+Two published, incompatible definitions; the variant must be reported with the
+number (a clip that moves on every half beat scores ~0.95 with one and ~0.5
+with the other):
+
+- ``variant="bailando"`` (Bailando ``utils/beat_align_score.py::BA``; the "BAS"
+  column of most AIST++ tables): for every **music** beat, the distance to the
+  nearest motion beat, ``mean(exp(-d^2 / (2 sigma^2)))``.
+- ``variant="fact"`` (FACT / mint ``tools/calculate_beat_scores.py``, the
+  "BeatAlign" of the FACT paper): for every **motion** beat, the distance to the
+  nearest music beat.
+
+Distances and ``sigma`` are in frames (3 frames at 60 FPS = 50 ms in both).
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+
+from ..exceptions import ParameterError
+
+__all__ = ["beat_align_score", "BAS_VARIANTS"]
+
+BAS_VARIANTS = ("bailando", "fact")
+
+
+def _beat_frames(beats, name: str) -> np.ndarray:
+    array = np.asarray(beats)
+    if array.dtype == bool:
+        # A one-hot beat track (one flag per frame), as the references store them.
+        if array.ndim != 1:
+            raise ParameterError(f"{name} as a one-hot track must be 1-d, got shape {array.shape}")
+        return np.flatnonzero(array).astype(np.float64)
+    if array.ndim != 1 or not np.issubdtype(array.dtype, np.number):
+        raise ParameterError(f"{name} must be a 1-d array of beat frame indices, got shape {array.shape}")
+    array = array.astype(np.float64)
+    if not np.all(np.isfinite(array)):
+        raise ParameterError(f"{name} contains NaN or inf")
+    return array
+
+
+def _nearest_distance(queries: np.ndarray, targets: np.ndarray) -> np.ndarray:
+    """Distance from every query to its nearest target (targets non-empty)."""
+    ordered = np.sort(targets)
+    right = np.clip(np.searchsorted(ordered, queries), 0, ordered.size - 1)
+    left = np.clip(right - 1, 0, ordered.size - 1)
+    return np.minimum(np.abs(queries - ordered[left]), np.abs(queries - ordered[right]))
+
+
+def beat_align_score(music_beats, motion_beats, *, sigma: float = 3, variant: str = "bailando") -> float:
+    """Beat alignment score of one clip.
+
+    Parameters
+    ----------
+    music_beats : array_like
+        Music beat positions in motion frames (ints, or fractional frames), or
+        a boolean one-hot track.  Restrict them to the scored frames first
+        (Bailando truncates them to the length of the speed curve, ``T - 1``).
+    motion_beats : array_like
+        Motion beats in the same frame units
+        (:func:`motionkit.features.kinematic_beats`), or a one-hot track.
+    sigma : float
+        Gaussian width in frames (3 at 60 FPS in every reference).
+    variant : {"bailando", "fact"}
+        ``"bailando"``: mean over music beats; ``"fact"``: mean over motion beats.
+
+    Returns
+    -------
+    float
+        Score in ``[0, 1]``.  When the set that is averaged over is empty:
+        ``"fact"`` returns 0.0 (as its reference does); ``"bailando"`` returns NaN
+        with a warning (its reference divides by zero).  When the other set is
+        empty every distance is infinite and the score is 0.0 (Bailando's
+        reference crashes there).
+
+    Raises
+    ------
+    motionkit.ParameterError
+        If an input is not 1-d numeric / boolean, or ``sigma`` is not positive.
+    """
+    if variant not in BAS_VARIANTS:
+        raise ParameterError(f"variant must be one of {BAS_VARIANTS}, got {variant!r}")
+    try:
+        sigma = float(sigma)
+    except (TypeError, ValueError):
+        raise ParameterError(f"sigma must be a positive number of frames, got {sigma!r}") from None
+    if not np.isfinite(sigma) or sigma <= 0:
+        raise ParameterError(f"sigma must be a positive number of frames, got {sigma!r}")
+    music = _beat_frames(music_beats, "music_beats")
+    motion = _beat_frames(motion_beats, "motion_beats")
+    queries, targets = (music, motion) if variant == "bailando" else (motion, music)
+    if queries.size == 0:
+        if variant == "fact":
+            return 0.0
+        warnings.warn("no music beats: the Bailando beat alignment score is undefined (NaN)", RuntimeWarning, stacklevel=2)
+        return float("nan")
+    if targets.size == 0:
+        return 0.0
+    distance = _nearest_distance(queries, targets)
+    return float(np.mean(np.exp(-(distance**2) / (2.0 * sigma**2))))
