@@ -23,17 +23,31 @@ def qmul(q: np.ndarray, r: np.ndarray) -> np.ndarray:
     """Hamilton product ``q * r`` (apply ``r`` first, then ``q``)."""
     q = np.asarray(q)
     r = np.asarray(r)
-    w1, x1, y1, z1 = np.moveaxis(q, -1, 0)
-    w2, x2, y2, z2 = np.moveaxis(r, -1, 0)
-    return np.stack(
-        (
-            w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
-            w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
-            w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
-        ),
-        axis=-1,
-    )
+    w1, x1, y1, z1 = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    w2, x2, y2, z2 = r[..., 0], r[..., 1], r[..., 2], r[..., 3]
+    out = np.empty(np.broadcast_shapes(q.shape, r.shape), dtype=np.result_type(q, r, np.float32))
+    out[..., 0] = w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2
+    out[..., 1] = w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2
+    out[..., 2] = w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2
+    out[..., 3] = w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2
+    return out
+
+
+def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Dot product over the last axis."""
+    return np.einsum("...i,...i->...", a, b)
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    # Component-wise cross product: several times faster than np.cross on the
+    # small trailing axis of motion arrays.
+    ax, ay, az = a[..., 0], a[..., 1], a[..., 2]
+    bx, by, bz = b[..., 0], b[..., 1], b[..., 2]
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape), dtype=np.result_type(a, b, np.float32))
+    out[..., 0] = ay * bz - az * by
+    out[..., 1] = az * bx - ax * bz
+    out[..., 2] = ax * by - ay * bx
+    return out
 
 
 def qinv(q: np.ndarray) -> np.ndarray:
@@ -53,8 +67,8 @@ def qrot(q: np.ndarray, v: np.ndarray) -> np.ndarray:
     q = np.asarray(q)
     v = np.asarray(v)
     qvec = q[..., 1:]
-    uv = np.cross(qvec, v)
-    uuv = np.cross(qvec, uv)
+    uv = _cross(qvec, v)
+    uuv = _cross(qvec, uv)
     return v + 2.0 * (q[..., :1] * uv + uuv)
 
 
@@ -67,21 +81,23 @@ def qbetween(v0: np.ndarray, v1: np.ndarray) -> np.ndarray:
     v0 = np.asarray(v0, dtype=np.float64)
     v1 = np.asarray(v1, dtype=np.float64)
     v0, v1 = np.broadcast_arrays(v0, v1)
-    axis = np.cross(v0, v1)
-    w = np.sqrt((v0 ** 2).sum(-1) * (v1 ** 2).sum(-1)) + (v0 * v1).sum(-1)
-    quat = np.concatenate([w[..., None], axis], axis=-1)
-    norm = np.linalg.norm(quat, axis=-1, keepdims=True)
-    opposite = norm[..., 0] < 1e-12 * np.maximum(1.0, (v0 ** 2).sum(-1))
+    quat = np.empty(v0.shape[:-1] + (4,))
+    quat[..., 1:] = _cross(v0, v1)
+    quat[..., 0] = np.sqrt(_dot(v0, v0) * _dot(v1, v1)) + _dot(v0, v1)
+    norm = np.atleast_1d(np.sqrt(_dot(quat, quat)))
+    opposite = norm < 1e-12 * np.maximum(1.0, np.atleast_1d(_dot(v0, v0)))
     if np.any(opposite):
         # Half turn about any axis orthogonal to v0: cross with the basis axis
         # least aligned with v0.
-        v0o = v0[opposite]
+        quat = quat.reshape(norm.shape + (4,))
+        v0o = v0.reshape(norm.shape + (3,))[opposite]
         basis = np.eye(3)[np.argmin(np.abs(v0o), axis=-1)]
-        ortho = np.cross(v0o, basis)
-        ortho /= np.linalg.norm(ortho, axis=-1, keepdims=True)
+        ortho = _cross(v0o, basis)
+        ortho /= np.sqrt(_dot(ortho, ortho))[..., None]
         quat[opposite] = np.concatenate([np.zeros((len(v0o), 1)), ortho], axis=-1)
         norm[opposite] = 1.0
-    return quat / norm
+    quat = quat / norm[..., None]
+    return quat.reshape(v0.shape[:-1] + (4,))
 
 
 def qslerp(q0: np.ndarray, q1: np.ndarray, t) -> np.ndarray:
@@ -201,8 +217,18 @@ def matrix_to_cont6d(matrix: np.ndarray) -> np.ndarray:
 
 
 def quat_to_cont6d(q: np.ndarray) -> np.ndarray:
-    """Unit quaternions to the 6D representation."""
-    return matrix_to_cont6d(quat_to_matrix(q))
+    """Unit quaternions to the 6D representation (first two matrix columns)."""
+    q = np.asarray(q)
+    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    two_s = 2.0 / (q * q).sum(-1)
+    out = np.empty(q.shape[:-1] + (6,), dtype=np.result_type(q, np.float32))
+    out[..., 0] = 1 - two_s * (y * y + z * z)
+    out[..., 1] = two_s * (x * y + z * w)
+    out[..., 2] = two_s * (x * z - y * w)
+    out[..., 3] = two_s * (x * y - z * w)
+    out[..., 4] = 1 - two_s * (x * x + z * z)
+    out[..., 5] = two_s * (y * z + x * w)
+    return out
 
 
 def cont6d_to_matrix(cont6d: np.ndarray) -> np.ndarray:
@@ -210,9 +236,9 @@ def cont6d_to_matrix(cont6d: np.ndarray) -> np.ndarray:
     cont6d = np.asarray(cont6d)
     x_raw, y_raw = cont6d[..., 0:3], cont6d[..., 3:6]
     x = x_raw / np.linalg.norm(x_raw, axis=-1, keepdims=True)
-    z = np.cross(x, y_raw)
+    z = _cross(x, y_raw)
     z = z / np.linalg.norm(z, axis=-1, keepdims=True)
-    y = np.cross(z, x)
+    y = _cross(z, x)
     return np.stack([x, y, z], axis=-1)
 
 

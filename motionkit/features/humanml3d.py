@@ -1,0 +1,477 @@
+"""The HumanML3D 263-dim representation, both ways.
+
+Reproduces ``process_file`` and ``recover_from_ric`` of EricGuo5513/HumanML3D
+(``motion_representation.ipynb``, ``common/skeleton.py``, commit 9176e8f) in
+vectorised numpy.  ``variant="humanml3d"`` (the default) keeps the reference's
+quirks so that features match the released data and its Mean/Std;
+``variant="fixed"`` removes them (see :data:`VARIANTS` and
+``docs/representation.md`` for every difference).
+
+Pipeline of :func:`joints_to_hml263` (positions ``(T, 22, 3)``, metres, y-up):
+
+1. retarget to the HumanML3D target skeleton: every bone keeps its direction
+   and takes the target's length, the root trajectory is scaled by the ratio
+   of leg lengths (thigh + shin of the right leg, frame 0);
+2. put on the floor (minimum y over all frames and joints becomes 0);
+3. move the frame-0 root to x = z = 0;
+4. rotate about +y so that frame 0 faces +Z;
+5. foot contacts: squared per-frame displacement of ankle / toe below
+   ``feet_threshold``;
+6. per-frame heading from hips and shoulders, Gaussian-smoothed (sigma 20
+   frames); root rotation = heading -> +Z; IK swing rotations of every bone;
+7. root-relative, heading-aligned joint positions ("RIC");
+8. assemble ``T - 1`` frames of 263 channels (velocities need frame t + 1).
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+from scipy.ndimage import gaussian_filter1d
+
+from ..exceptions import ParameterError
+from ..rotations import qbetween, qinv, qmul, qrot, quat_to_cont6d
+from ..skeleton import (
+    FACE_JOINTS,
+    HML_NUM_JOINTS,
+    HML_TARGET_BONE_LENGTHS,
+    LEFT_FOOT_JOINTS,
+    LEG_LENGTH_JOINTS,
+    RIGHT_FOOT_JOINTS,
+    T2M_PARENTS,
+    T2M_RAW_OFFSETS,
+)
+from ..util import valid_features, valid_joints
+from .layout import (
+    FOOT_CONTACTS,
+    HML263_DIM,
+    LOCAL_VELOCITIES,
+    RIC_POSITIONS,
+    ROOT_HEIGHT,
+    ROOT_LINEAR_VELOCITY,
+    ROOT_ROT_VELOCITY,
+    ROTATIONS_6D,
+)
+
+#: The two variants of the representation.
+#:
+#: ``"humanml3d"``: bit-compatible with the released HumanML3D features.
+#: ``"fixed"``: (1) the IK heading uses right-minus-left hips (the reference
+#: swaps them, HumanML3D #107/#112/#131); (2) frame 0 is turned to face +Z with
+#: that same smoothed heading, so the root rotation of frame 0 is the identity
+#: without a jump between frames 0 and 1 (the reference forces it); (3) the
+#: root linear velocity is expressed in the heading frame of frame t, like the
+#: joint velocities (the reference uses frame t + 1, #113); (4) the heading
+#: change quaternion is taken with w >= 0 before ``arcsin``, so a turn never
+#: flips sign (#156); (5) the arm chains' first bones are rotations relative to
+#: spine3 instead of the root (#119).  Both variants keep T - 1 frames: the
+#: velocity channels of the last frame would need frame T.
+VARIANTS = ("humanml3d", "fixed")
+
+_UP = np.array([0.0, 1.0, 0.0])
+_FORWARD = np.array([0.0, 0.0, 1.0])
+_HEADING_SIGMA_FRAMES = 20.0
+#: Plausible leg length (thigh + shin, metres) of a human; outside this range the
+#: input is almost certainly in other units.
+_LEG_LENGTH_RANGE_M = (0.2, 3.0)
+# Parent index of each bone for the IK rotations; -1 marks "relative to the root
+# rotation".  HumanML3D starts every kinematic chain, the arm chains at spine3
+# (joint 9) included, from the root rotation.
+_CHILDREN = np.arange(1, HML_NUM_JOINTS)
+_IK_PARENT_REFERENCE = np.array(
+    [-1 if (p == 0 or c in (13, 14)) else p for c, p in zip(_CHILDREN, T2M_PARENTS[1:])]
+)
+_IK_PARENT_FIXED = np.array([-1 if p == 0 else p for p in T2M_PARENTS[1:]])
+
+
+def _bone_paths(parents) -> np.ndarray:
+    """(J, J-1) matrix: entry (j, k) is 1 when bone k (ending at joint k+1) lies on root -> j."""
+    paths = np.zeros((len(parents), len(parents) - 1))
+    for joint in range(1, len(parents)):
+        paths[joint] = paths[parents[joint]]
+        paths[joint, joint - 1] = 1.0
+    return paths
+
+
+_BONE_PATHS = _bone_paths(T2M_PARENTS)
+
+
+def _check_variant(variant: str) -> None:
+    if variant not in VARIANTS:
+        raise ParameterError(f"variant must be one of {VARIANTS}, got {variant!r}")
+
+
+def _unit(vectors: np.ndarray) -> np.ndarray:
+    return vectors / np.sqrt(np.einsum("...i,...i->...", vectors, vectors))[..., None]
+
+
+def _validate_positions(joints, *, check_up_axis: bool) -> np.ndarray:
+    positions = valid_joints(joints, min_joints=HML_NUM_JOINTS, min_frames=2)
+    positions = positions[:, :HML_NUM_JOINTS].astype(np.float64)
+    right_leg = np.linalg.norm(positions[0, 5] - positions[0, 2]) + np.linalg.norm(positions[0, 8] - positions[0, 5])
+    low, high = _LEG_LENGTH_RANGE_M
+    if right_leg > high:
+        raise ParameterError(
+            f"implausible bone lengths: right leg (hip-knee-ankle) is {right_leg:.3g} long on frame 0, "
+            f"expected about 0.8 m; joints must be in metres (centimetres? divide by 100)"
+        )
+    if right_leg < low:
+        raise ParameterError(
+            f"implausible bone lengths: right leg (hip-knee-ankle) is {right_leg:.3g} m on frame 0, "
+            f"expected about 0.8 m; joints must be in metres, joint order SMPL (pelvis, left hip, right hip, ...)"
+        )
+    if check_up_axis:
+        spine = _unit(positions[:, 12] - positions[:, 0])
+        mean_spine = spine.mean(axis=0)
+        if abs(mean_spine[2]) > 0.8 and abs(mean_spine[1]) < 0.3:
+            raise ParameterError(
+                "joints look z-up (the pelvis-to-neck direction points along z in most frames); "
+                "expected y-up: convert with joints[..., [0, 2, 1]] * [1, 1, -1] (or pass "
+                "check_up_axis=False for a clip that really lies on the floor)"
+            )
+    return positions
+
+
+def _local_rotations_6d(
+    directions: np.ndarray, root_rot: np.ndarray, ik_parent: np.ndarray, out: np.ndarray
+) -> None:
+    """IK rotations of the 21 bones in 6D, written into ``out`` (T, 21, 6).
+
+    Each bone's swing takes its rest direction u onto its unit direction v:
+    ``(1 + u.v, u x v) / sqrt(2 (1 + u.v))``.  Its local rotation is
+    ``conj(parent) * swing``, where the parent is the swing of the bone before
+    it, or the root rotation (``ik_parent < 0``).  Computed on contiguous
+    component arrays, which is several times faster than on ``(..., 4)`` arrays.
+    """
+    rx, ry, rz = T2M_RAW_OFFSETS[1:].T
+    vx, vy, vz = np.ascontiguousarray(np.moveaxis(directions, -1, 0))
+    sw = 1.0 + rx * vx + ry * vy + rz * vz
+    sx, sy, sz = ry * vz - rz * vy, rz * vx - rx * vz, rx * vy - ry * vx
+    scale = 1.0 / np.sqrt(2.0 * np.maximum(sw, 1e-12))
+    sw, sx, sy, sz = sw * scale, sx * scale, sy * scale, sz * scale
+    opposite = sw < 1e-6
+    if np.any(opposite):
+        # A bone pointing exactly against its rest direction: any half turn.
+        rest = np.broadcast_to(T2M_RAW_OFFSETS[1:], directions.shape)[opposite]
+        sw[opposite], sx[opposite], sy[opposite], sz[opposite] = qbetween(rest, directions[opposite]).T
+
+    index = np.maximum(ik_parent, 1) - 1
+    from_root = ik_parent < 0
+    parent = []
+    for swing_component, root_component in zip((sw, sx, sy, sz), root_rot.T):
+        component = swing_component[:, index]
+        component[:, from_root] = root_component[: len(component), None]
+        parent.append(component)
+    pw, px, py, pz = parent
+    w = pw * sw + px * sx + py * sy + pz * sz
+    x = pw * sx - px * sw - py * sz + pz * sy
+    y = pw * sy + px * sz - py * sw - pz * sx
+    z = pw * sz - px * sy + py * sx - pz * sw
+    # First two columns of the rotation matrix of the unit quaternion.
+    out[..., 0] = 1.0 - 2.0 * (y * y + z * z)
+    out[..., 1] = 2.0 * (x * y + z * w)
+    out[..., 2] = 2.0 * (x * z - y * w)
+    out[..., 3] = 2.0 * (x * y - z * w)
+    out[..., 4] = 1.0 - 2.0 * (x * x + z * z)
+    out[..., 5] = 2.0 * (y * z + x * w)
+
+
+def _heading(positions: np.ndarray, *, swap_hips: bool, smooth: bool) -> np.ndarray:
+    """Unit forward direction (T, 3) in the xz plane from hips and shoulders."""
+    r_hip, l_hip, r_shoulder, l_shoulder = FACE_JOINTS
+    hips = positions[:, r_hip] - positions[:, l_hip]
+    if swap_hips:
+        # The reference unpacks the hip indices in the wrong order here.
+        hips = -hips
+    across = _unit(hips + positions[:, r_shoulder] - positions[:, l_shoulder])
+    forward = np.cross(_UP, across)
+    if smooth:
+        forward = gaussian_filter1d(forward, _HEADING_SIGMA_FRAMES, axis=0, mode="nearest")
+    return _unit(forward)
+
+
+def _retarget(positions: np.ndarray):
+    """Keep every bone direction, take the target skeleton's bone lengths.
+
+    Returns the new positions (T, 22, 3) and the unit bone directions (T, 21, 3).
+
+    Equivalent to the reference's ``uniform_skeleton`` (IK on the source, then
+    FK with the target offsets), whose rotations cancel out exactly.
+    """
+    src_leg = sum(np.linalg.norm(positions[0, j] - positions[0, T2M_PARENTS[j]]) for j in LEG_LENGTH_JOINTS)
+    tgt_leg = sum(HML_TARGET_BONE_LENGTHS[j] for j in LEG_LENGTH_JOINTS)
+    directions = _unit(positions[:, 1:] - positions[:, T2M_PARENTS[1:]])
+    bones = directions * HML_TARGET_BONE_LENGTHS[1:, None]
+    # Each joint = root + the sum of the bones on its path from the root: one
+    # matrix product over all frames.
+    n_frames = len(positions)
+    summed = (_BONE_PATHS @ bones.transpose(1, 0, 2).reshape(HML_NUM_JOINTS - 1, -1)).reshape(
+        HML_NUM_JOINTS, n_frames, 3
+    )
+    return positions[:, :1] * (tgt_leg / src_leg) + summed.transpose(1, 0, 2), directions
+
+
+def foot_contacts(positions: np.ndarray, *, threshold: float = 0.002) -> np.ndarray:
+    """Binary foot contacts ``(T - 1, 4)``: left ankle, left toe, right ankle, right toe.
+
+    A joint is in contact on frame t when its squared displacement to frame
+    t + 1, summed over x, y, z, is below ``threshold`` (m^2 per frame).  The
+    threshold is per frame, so it means a speed of ``sqrt(threshold) * fps``:
+    0.89 m/s at 20 FPS with the HumanML3D default 0.002.
+    """
+    feet = np.asarray(LEFT_FOOT_JOINTS + RIGHT_FOOT_JOINTS)
+    displacement = ((positions[1:, feet] - positions[:-1, feet]) ** 2).sum(axis=-1)
+    return (displacement < threshold).astype(np.float32)
+
+
+def _canonicalize(positions: np.ndarray, *, fixed: bool):
+    """Steps 1-4: retarget, floor, frame-0 root at x = z = 0, frame 0 facing +Z.
+
+    Returns the positions (T, 22, 3) and their unit bone directions (T, 21, 3).
+    """
+    positions, directions = _retarget(positions)
+    positions[..., 1] -= positions[..., 1].min()
+    positions[..., 0] -= positions[0, 0, 0]
+    positions[..., 2] -= positions[0, 0, 2]
+    if fixed:
+        face_direction = _heading(positions, swap_hips=False, smooth=True)[0]
+    else:
+        # The reference turns frame 0 with the *unsmoothed, correctly ordered*
+        # heading, and the IK with the smoothed, swapped one.
+        face_direction = _heading(positions[:1], swap_hips=False, smooth=False)[0]
+    cos_a, sin_a = _yaw_cos_sin(qbetween(face_direction, _FORWARD))
+    return _yaw_rotate(positions, cos_a, sin_a), _yaw_rotate(directions, cos_a, sin_a)
+
+
+def canonical_positions(joints, *, variant: str = "humanml3d", check_up_axis: bool = True) -> np.ndarray:
+    """The positions :func:`joints_to_hml263` encodes, before featurisation.
+
+    Steps 1-4 of the pipeline: retargeted to the target skeleton, on the
+    floor, frame-0 root at x = z = 0, frame 0 facing +Z.  ``hml263_to_joints``
+    of the features returns these positions for frames ``0 .. T - 2``.
+
+    Parameters
+    ----------
+    joints : array_like, shape (T, J, 3), J >= 22
+        As for :func:`joints_to_hml263`.
+    variant : {"humanml3d", "fixed"}
+
+    Returns
+    -------
+    np.ndarray, shape (T, 22, 3), float64
+    """
+    _check_variant(variant)
+    positions = _validate_positions(joints, check_up_axis=check_up_axis)
+    return _canonicalize(positions, fixed=variant == "fixed")[0]
+
+
+def joints_to_hml263(
+    joints,
+    *,
+    feet_threshold: float = 0.002,
+    variant: str = "humanml3d",
+    check_up_axis: bool = True,
+) -> np.ndarray:
+    """Joint positions to HumanML3D 263-dim features.
+
+    Parameters
+    ----------
+    joints : array_like, shape (T, J, 3), J >= 22
+        Joint positions in metres, y-up, SMPL joint order, already at the
+        target frame rate (20 FPS for HumanML3D).  Only the first 22 joints
+        are used.
+    feet_threshold : float
+        Squared displacement per frame (m^2) under which a foot joint is in
+        contact (HumanML3D: 0.002 at 20 FPS).
+    variant : {"humanml3d", "fixed"}
+        ``"humanml3d"`` reproduces the reference including its quirks;
+        ``"fixed"`` removes them (see :data:`VARIANTS`).  Decode with the same
+        variant in :func:`hml263_to_joints`.
+    check_up_axis : bool
+        Refuse input whose spine points along z in most frames (z-up data).
+
+    Returns
+    -------
+    np.ndarray, shape (T - 1, 263), float32
+        Channels as in :mod:`motionkit.features.layout`.
+
+    Raises
+    ------
+    motionkit.ParameterError
+        Wrong rank, fewer than 22 joints, fewer than 2 frames, NaN/inf,
+        implausible bone lengths (e.g. centimetres) or z-up input.
+
+    Examples
+    --------
+    >>> feats = joints_to_hml263(joints_20fps)          # doctest: +SKIP
+    >>> feats.shape
+    (T - 1, 263)
+    """
+    _check_variant(variant)
+    fixed = variant == "fixed"
+    # ``positions`` stays in the world frame (after canonicalisation) throughout.
+    positions, directions = _canonicalize(_validate_positions(joints, check_up_axis=check_up_axis), fixed=fixed)
+    contacts = foot_contacts(positions, threshold=feet_threshold)
+
+    heading = _heading(positions, swap_hips=not fixed, smooth=True)
+    root_rot = qbetween(heading, np.broadcast_to(_FORWARD, heading.shape))
+    root_rot[0] = (1.0, 0.0, 0.0, 0.0)
+
+    # IK swing rotations: bone j's rotation takes its rest direction to the
+    # observed one, relative to the rotation of the bone before it.
+    n_out = len(positions) - 1
+    features = np.empty((n_out, HML263_DIM), dtype=np.float32)
+    # Only frames 0 .. T-2 are kept, so the rotations of the last are skipped.
+    rot6d = np.empty((n_out, HML_NUM_JOINTS - 1, 6), dtype=np.float32)
+    _local_rotations_6d(directions[:-1], root_rot, _IK_PARENT_FIXED if fixed else _IK_PARENT_REFERENCE, rot6d)
+    features[:, ROTATIONS_6D] = rot6d.reshape(n_out, -1)
+
+    # Root rotations are pure yaws (the heading has no y component), so they
+    # are applied as 2D rotations in the xz plane.
+    cos_a, sin_a = _yaw_cos_sin(root_rot)
+    root = positions[:, 0]
+    frame = slice(None, -1) if fixed else slice(1, None)
+    root_velocity = _yaw_rotate(root[1:] - root[:-1], cos_a[frame], sin_a[frame])
+    heading_change = qmul(root_rot[1:], qinv(root_rot[:-1]))
+    if fixed:
+        heading_change = np.where(heading_change[:, :1] < 0, -heading_change, heading_change)
+
+    ric = positions - root[:, None, :] * np.array([1.0, 0.0, 1.0])
+    ric = _yaw_rotate(ric, cos_a[:, None], sin_a[:, None])
+    local_velocity = _yaw_rotate(positions[1:] - positions[:-1], cos_a[:-1, None], sin_a[:-1, None])
+
+    features[:, ROOT_ROT_VELOCITY] = np.arcsin(np.clip(heading_change[:, 2:3], -1.0, 1.0))
+    features[:, ROOT_LINEAR_VELOCITY] = root_velocity[:, [0, 2]]
+    features[:, ROOT_HEIGHT] = ric[:-1, 0, 1:2]
+    features[:, RIC_POSITIONS] = ric[:-1, 1:].reshape(n_out, -1)
+    features[:, LOCAL_VELOCITIES] = local_velocity.reshape(n_out, -1)
+    features[:, FOOT_CONTACTS] = contacts
+    return features
+
+
+def _yaw_cos_sin(quaternions: np.ndarray):
+    """cos and sin of the angle of yaw quaternions ``(w, 0, y, 0)``."""
+    w, y = quaternions[..., 0], quaternions[..., 2]
+    return 1.0 - 2.0 * y * y, 2.0 * w * y
+
+
+def _yaw_rotate(vectors: np.ndarray, cos_a: np.ndarray, sin_a: np.ndarray) -> np.ndarray:
+    """Rotate ``(..., 3)`` vectors about +y by the angle with the given cos / sin."""
+    out = np.empty_like(vectors)
+    x, y, z = vectors[..., 0], vectors[..., 1], vectors[..., 2]
+    out[..., 0] = cos_a * x + sin_a * z
+    out[..., 1] = y
+    out[..., 2] = -sin_a * x + cos_a * z
+    return out
+
+
+def recover_root(features, *, variant: str = "humanml3d"):
+    """Root heading and position from 263-dim features (``recover_root_rot_pos``).
+
+    Parameters
+    ----------
+    features : array_like, shape (..., T, 263)
+    variant : {"humanml3d", "fixed"}
+        The variant the features were made with.
+
+    Returns
+    -------
+    heading : np.ndarray, shape (..., T)
+        Half-angle (radians) of each frame's root rotation about +y; the
+        rotation that turns the world into the heading frame is a turn by
+        ``2 * heading``.
+    root_position : np.ndarray, shape (..., T, 3)
+        Root position in metres.
+    """
+    _check_variant(variant)
+    data = valid_features(features, dim=HML263_DIM).astype(np.float64)
+    half_angle = np.zeros(data.shape[:-1])
+    half_angle[..., 1:] = np.cumsum(data[..., :-1, 0], axis=-1)
+    # Inverse heading rotation, applied as a plain yaw by -2 * half_angle.
+    cos_a, sin_a = np.cos(2.0 * half_angle), -np.sin(2.0 * half_angle)
+
+    step = np.zeros(data.shape[:-1] + (3,))
+    step[..., 1:, 0] = data[..., :-1, 1]
+    step[..., 1:, 2] = data[..., :-1, 2]
+    if variant == "fixed":
+        # Velocity of t -> t+1 is stored in the heading frame of t.
+        step[..., 1:, :] = _yaw_rotate(step[..., 1:, :], cos_a[..., :-1], sin_a[..., :-1])
+    else:
+        # The reference stores it in the heading frame of t + 1.
+        step = _yaw_rotate(step, cos_a, sin_a)
+    root_position = np.cumsum(step, axis=-2)
+    root_position[..., 1] = data[..., 3]
+    return half_angle, root_position
+
+
+def hml263_to_joints(features, *, variant: str = "humanml3d") -> np.ndarray:
+    """263-dim features back to joint positions (``recover_from_ric``).
+
+    Parameters
+    ----------
+    features : array_like, shape (..., T, 263)
+        HumanML3D features (not normalised), batched over any leading axes.
+    variant : {"humanml3d", "fixed"}
+        The variant the features were made with.
+
+    Returns
+    -------
+    np.ndarray, shape (..., T, 22, 3)
+        Joint positions in metres, y-up; float32 for float32 input.
+    """
+    array = np.asarray(features)
+    out_dtype = np.float32 if array.dtype == np.float32 else np.float64
+    half_angle, root_position = recover_root(array, variant=variant)
+    data = array.astype(np.float64)
+    lead = data.shape[:-1]
+    ric = data[..., RIC_POSITIONS].reshape(lead + (HML_NUM_JOINTS - 1, 3))
+    cos_a, sin_a = np.cos(2.0 * half_angle), -np.sin(2.0 * half_angle)
+    ric = _yaw_rotate(ric, cos_a[..., None], sin_a[..., None])
+    ric[..., 0] += root_position[..., None, 0]
+    ric[..., 2] += root_position[..., None, 2]
+    joints = np.concatenate([root_position[..., None, :], ric], axis=-2)
+    return joints.astype(out_dtype)
+
+
+def mean_std(feature_arrays, *, skip_nan: bool = True):
+    """Dataset statistics in the HumanML3D convention (``cal_mean_variance``).
+
+    ``mean`` is the per-channel mean over all frames of all sequences; ``std``
+    is the per-channel standard deviation (ddof 0) *replaced by its average
+    within each channel group* of :data:`~motionkit.features.layout.HML263_LAYOUT`
+    (which is why the released Std of the binary contacts is one number).
+
+    Parameters
+    ----------
+    feature_arrays : iterable of array_like, each (T_i, 263)
+    skip_nan : bool
+        Leave out sequences containing NaN (with a warning), as the reference
+        does; with ``False`` they raise.
+
+    Returns
+    -------
+    mean, std : np.ndarray, shape (263,)
+        In the dtype of the inputs (float32 for HumanML3D files).
+    """
+    from .layout import HML263_LAYOUT
+
+    kept = []
+    for index, array in enumerate(feature_arrays):
+        array = np.asarray(array)
+        if array.ndim != 2 or array.shape[1] != HML263_DIM:
+            raise ParameterError(f"sequence {index} must have shape (T, {HML263_DIM}), got {array.shape}")
+        if np.isnan(array).any():
+            if not skip_nan:
+                raise ParameterError(f"sequence {index} contains NaN")
+            warnings.warn(f"mean_std: sequence {index} contains NaN and is left out", stacklevel=2)
+            continue
+        kept.append(array)
+    if not kept:
+        raise ParameterError("mean_std needs at least one sequence without NaN")
+    data = np.concatenate(kept, axis=0)
+    mean = data.mean(axis=0)
+    std = data.std(axis=0)
+    for group in HML263_LAYOUT.values():
+        std[group] = std[group].mean()
+    return mean, std

@@ -1,0 +1,67 @@
+"""Frame-rate conversion: lengths, exactness, and the stride / interpolation rules."""
+
+import numpy as np
+import pytest
+
+from motionkit import ParameterError
+from motionkit.features import resample, resampled_length
+
+
+def test_20_60_20_returns_the_20fps_samples(rng):
+    joints_20fps = rng.normal(size=(41, 22, 3)).astype(np.float32)
+    joints_60fps = resample(joints_20fps, 20, 60)
+    assert joints_60fps.shape == (121, 22, 3) and joints_60fps.dtype == np.float32
+    np.testing.assert_array_equal(joints_60fps[::3], joints_20fps)
+    np.testing.assert_array_equal(resample(joints_60fps, 60, 20), joints_20fps)
+    np.testing.assert_array_equal(resample(joints_60fps, 60, 20, method="linear"), joints_20fps)
+
+
+def test_upsampling_is_linear_in_time():
+    t_20 = np.arange(11) / 20.0
+    signal = 3.0 * t_20 - 1.0
+    up = resample(signal, 20, 60)
+    np.testing.assert_allclose(up, 3.0 * (np.arange(len(up)) / 60.0) - 1.0, atol=1e-12)
+
+
+def test_30_to_20_interpolates_at_one_and_a_half_frame_steps():
+    x = np.arange(31.0) ** 2  # frame i at t = i / 30
+    y = resample(x, 30, 20)
+    assert len(y) == resampled_length(31, 30, 20) == 21
+    positions = np.arange(21) * 1.5
+    np.testing.assert_allclose(y, np.interp(positions, np.arange(31), x))
+    with pytest.raises(ParameterError, match="integer"):
+        resample(x, 30, 20, method="stride")
+
+
+def test_stride_is_the_reference_60_to_20():
+    x = np.arange(100.0)
+    np.testing.assert_array_equal(resample(x, 60, 20, method="stride"), x[::3])
+    np.testing.assert_array_equal(resample(x, 60, 20), x[::3])
+
+
+def test_ntsc_rates_are_not_truncated():
+    # 59.94 -> 20 is not an integer ratio (HumanML3D's int(fps / 20) bug).
+    x = np.arange(600.0)
+    y = resample(x, 59.94, 20)
+    np.testing.assert_allclose(y, np.arange(len(y)) * 59.94 / 20, atol=1e-9)
+
+
+def test_linspace_reproduces_mcm_upsampling():
+    x = np.arange(10.0)
+    y = resample(x, 20, 60, method="linspace")
+    np.testing.assert_allclose(y, np.linspace(0, 9, 30))
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [((np.zeros(0), 20, 60), "at least one frame"), ((np.zeros(4), 0, 60), "positive"),
+     ((np.array([1.0, np.nan]), 20, 60), "NaN"), ((np.zeros(4), 20, 60), None)],
+)
+def test_bad_input(args, message):
+    if message is None:
+        resample(*args, method="linear")
+        with pytest.raises(ParameterError, match="method"):
+            resample(*args, method="cubic")
+    else:
+        with pytest.raises(ParameterError, match=message):
+            resample(*args)
