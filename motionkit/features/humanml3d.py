@@ -366,6 +366,26 @@ def _yaw_rotate(vectors: np.ndarray, cos_a: np.ndarray, sin_a: np.ndarray) -> np
     return out
 
 
+def _recover_root(data: np.ndarray, variant: str):
+    """Half-angles (..., T) and root positions (..., T, 3) from float64 channels 0:4."""
+    half_angle = np.zeros(data.shape[:-1])
+    np.cumsum(data[..., :-1, 0], axis=-1, out=half_angle[..., 1:])
+    # Inverse heading rotation, applied as a plain yaw by -2 * half_angle.
+    cos_a, sin_a = np.cos(2.0 * half_angle), -np.sin(2.0 * half_angle)
+    step = np.zeros(data.shape[:-1] + (3,))
+    step[..., 1:, 0] = data[..., :-1, 1]
+    step[..., 1:, 2] = data[..., :-1, 2]
+    if variant == "fixed":
+        # Velocity of t -> t+1 is stored in the heading frame of t.
+        step[..., 1:, :] = _yaw_rotate(step[..., 1:, :], cos_a[..., :-1], sin_a[..., :-1])
+    else:
+        # The reference stores it in the heading frame of t + 1.
+        step = _yaw_rotate(step, cos_a, sin_a)
+    root_position = np.cumsum(step, axis=-2)
+    root_position[..., 1] = data[..., 3]
+    return half_angle, cos_a, sin_a, root_position
+
+
 def recover_root(features, *, variant: str = "humanml3d"):
     """Root heading and position from 263-dim features (``recover_root_rot_pos``).
 
@@ -385,23 +405,8 @@ def recover_root(features, *, variant: str = "humanml3d"):
         Root position in metres.
     """
     _check_variant(variant)
-    data = valid_features(features, dim=HML263_DIM).astype(np.float64)
-    half_angle = np.zeros(data.shape[:-1])
-    half_angle[..., 1:] = np.cumsum(data[..., :-1, 0], axis=-1)
-    # Inverse heading rotation, applied as a plain yaw by -2 * half_angle.
-    cos_a, sin_a = np.cos(2.0 * half_angle), -np.sin(2.0 * half_angle)
-
-    step = np.zeros(data.shape[:-1] + (3,))
-    step[..., 1:, 0] = data[..., :-1, 1]
-    step[..., 1:, 2] = data[..., :-1, 2]
-    if variant == "fixed":
-        # Velocity of t -> t+1 is stored in the heading frame of t.
-        step[..., 1:, :] = _yaw_rotate(step[..., 1:, :], cos_a[..., :-1], sin_a[..., :-1])
-    else:
-        # The reference stores it in the heading frame of t + 1.
-        step = _yaw_rotate(step, cos_a, sin_a)
-    root_position = np.cumsum(step, axis=-2)
-    root_position[..., 1] = data[..., 3]
+    data = valid_features(features, dim=HML263_DIM)[..., :4].astype(np.float64)
+    half_angle, _, _, root_position = _recover_root(data, variant)
     return half_angle, root_position
 
 
@@ -420,18 +425,20 @@ def hml263_to_joints(features, *, variant: str = "humanml3d") -> np.ndarray:
     np.ndarray, shape (..., T, 22, 3)
         Joint positions in metres, y-up; float32 for float32 input.
     """
-    array = np.asarray(features)
+    _check_variant(variant)
+    array = valid_features(features, dim=HML263_DIM)
     out_dtype = np.float32 if array.dtype == np.float32 else np.float64
-    half_angle, root_position = recover_root(array, variant=variant)
-    data = array.astype(np.float64)
+    # Only the root channels and the RIC positions are needed.
+    data = array[..., : RIC_POSITIONS.stop].astype(np.float64)
+    _, cos_a, sin_a, root_position = _recover_root(data, variant)
     lead = data.shape[:-1]
-    ric = data[..., RIC_POSITIONS].reshape(lead + (HML_NUM_JOINTS - 1, 3))
-    cos_a, sin_a = np.cos(2.0 * half_angle), -np.sin(2.0 * half_angle)
-    ric = _yaw_rotate(ric, cos_a[..., None], sin_a[..., None])
-    ric[..., 0] += root_position[..., None, 0]
-    ric[..., 2] += root_position[..., None, 2]
-    joints = np.concatenate([root_position[..., None, :], ric], axis=-2)
-    return joints.astype(out_dtype)
+    ric = _yaw_rotate(data[..., RIC_POSITIONS].reshape(lead + (HML_NUM_JOINTS - 1, 3)), cos_a[..., None], sin_a[..., None])
+    joints = np.empty(lead + (HML_NUM_JOINTS, 3), dtype=out_dtype)
+    joints[..., 0, :] = root_position
+    joints[..., 1:, 0] = ric[..., 0] + root_position[..., None, 0]
+    joints[..., 1:, 1] = ric[..., 1]
+    joints[..., 1:, 2] = ric[..., 2] + root_position[..., None, 2]
+    return joints
 
 
 def mean_std(feature_arrays, *, skip_nan: bool = True):
