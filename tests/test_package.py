@@ -13,3 +13,15 @@ def test_import_is_light():
 
 def test_version_string():
     assert motionkit.__version__.count(".") == 2
+
+
+def test_ci_runs_the_readme_test_command():
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    readme = (root / "README.md").read_text()
+    blocks = [block.split("```", 1)[0].strip() for block in readme.split("```bash")[1:]]
+    install_and_demo, test_command = blocks[0], blocks[1]
+    assert "motionkit demo" in install_and_demo
+    assert "pytest" in test_command
+    assert test_command in (root / ".ci" / "run").read_text().splitlines()
