@@ -158,15 +158,16 @@ class T2MEvaluator:
                 f"motion lengths must lie in [{UNIT_LENGTH}, min(frames, {MAX_MOTION_LENGTH})]; "
                 f"motion {index} has length {int(lengths[index])} and {int(available[index])} frames"
             )
-        motions = np.zeros((len(clips), MAX_MOTION_LENGTH, dim), dtype=np.float64)
+        kept = dim - FOOT_CONTACT_CHANNELS
+        mean, std = self.mean[:kept], self.std[:kept]
+        # Frames at or beyond the length stay 0 *in normalised space*, as the
+        # reference pads after normalising; normalisation in float64 as its dataset.
+        motions = np.zeros((len(clips), MAX_MOTION_LENGTH, kept), dtype=np.float32)
         for index, (clip, length) in enumerate(zip(clips, lengths)):
-            motions[index, :length] = clip[:length]
-        valid_finite(motions, "features")
-        valid = np.arange(MAX_MOTION_LENGTH)[None, :] < lengths[:, None]
-        # Normalise, then zero the padding *in normalised space*, as the
-        # reference pads after normalising.
-        normalised = np.where(valid[..., None], (motions - self.mean) / self.std, 0.0)
-        return normalised[..., :-FOOT_CONTACT_CHANNELS].astype(np.float32), lengths
+            valid = np.asarray(clip[:length, :kept], dtype=np.float64)
+            valid_finite(valid, f"features[{index}][:{int(length)}]")
+            motions[index, :length] = (valid - mean) / std
+        return motions, lengths
 
     def embed_motions(self, features, lengths=None, *, batch_size: int = 256) -> np.ndarray:
         """Motion embeddings of raw HumanML3D features.
