@@ -69,7 +69,6 @@ from .layout import (
 #: velocity channels of the last frame would need frame T.
 VARIANTS = ("humanml3d", "fixed")
 
-_UP = np.array([0.0, 1.0, 0.0])
 _FORWARD = np.array([0.0, 0.0, 1.0])
 _HEADING_SIGMA_FRAMES = 20.0
 #: Plausible leg length (thigh + shin, metres) of a human; outside this range the
@@ -185,7 +184,10 @@ def _heading(positions: np.ndarray, *, swap_hips: bool, smooth: bool) -> np.ndar
         # The reference unpacks the hip indices in the wrong order here.
         hips = -hips
     across = _unit(hips + positions[:, r_shoulder] - positions[:, l_shoulder])
-    forward = np.cross(_UP, across)
+    # cross(+y, across) = (across_z, 0, -across_x): the heading lies in the xz plane.
+    forward = np.zeros_like(across)
+    forward[:, 0] = across[:, 2]
+    forward[:, 2] = -across[:, 0]
     if smooth:
         forward = gaussian_filter1d(forward, _HEADING_SIGMA_FRAMES, axis=0, mode="nearest")
     return _unit(forward)
