@@ -45,6 +45,13 @@ def checkpoint_path(ref, tmp_path_factory):
 
 
 @pytest.fixture(scope="module")
+def checkpoint_state(checkpoint_path):
+    # The saved file read back once (100 MB); tests that do not exercise file
+    # reading pass this mapping to load_evaluator.
+    return torch.load(checkpoint_path, weights_only=True)
+
+
+@pytest.fixture(scope="module")
 def evaluator(ref, checkpoint_path):
     return load_evaluator(checkpoint_path, mean=ref["mean"], std=ref["std"])
 
@@ -95,13 +102,11 @@ def test_foot_contacts_and_frames_beyond_length_are_ignored(evaluator, ref):
     assert np.abs(evaluator.embed_motions(inside, ref["lengths"]) - base).max() > 1e-3
 
 
-def test_evaluator_normalisation_is_applied(checkpoint_path, ref):
+def test_evaluator_normalisation_is_applied(checkpoint_state, ref, evaluator):
     # Raw features with the evaluator stats == pre-normalised features with identity stats.
-    standard = load_evaluator(checkpoint_path, mean=np.zeros(263), std=np.ones(263))
+    standard = load_evaluator(checkpoint_state, mean=np.zeros(263), std=np.ones(263))
     pre_normalised = (ref["features"] - ref["mean"]) / ref["std"]
-    expected = load_evaluator(checkpoint_path, mean=ref["mean"], std=ref["std"]).embed_motions(
-        ref["features"], ref["lengths"]
-    )
+    expected = evaluator.embed_motions(ref["features"], ref["lengths"])
     np.testing.assert_allclose(standard.embed_motions(pre_normalised, ref["lengths"]), expected, atol=ATOL)
 
 
@@ -116,7 +121,7 @@ def test_mean_std_from_npy_files_and_checkpoint_folder(checkpoint_path, ref, tmp
     )
 
 
-def test_loader_errors(tmp_path, checkpoint_path, ref):
+def test_loader_errors(tmp_path, checkpoint_state, ref):
     with pytest.raises(ParameterError, match="not found"):
         load_evaluator(tmp_path / "absent.tar", mean=ref["mean"], std=ref["std"])
     garbage = tmp_path / "garbage.tar"
@@ -125,14 +130,14 @@ def test_loader_errors(tmp_path, checkpoint_path, ref):
         load_evaluator(garbage, mean=ref["mean"], std=ref["std"])
     with pytest.raises(ParameterError, match="lacks"):
         load_evaluator({"text_encoder": {}}, mean=ref["mean"], std=ref["std"])
-    checkpoint = torch.load(checkpoint_path, weights_only=True)
-    checkpoint["motion_encoder"]["extra.weight"] = torch.zeros(1)
+    extra = dict(checkpoint_state, motion_encoder=dict(checkpoint_state["motion_encoder"]))
+    extra["motion_encoder"]["extra.weight"] = torch.zeros(1)
     with pytest.raises(ParameterError, match="does not match"):
-        load_evaluator(checkpoint, mean=ref["mean"], std=ref["std"])
+        load_evaluator(extra, mean=ref["mean"], std=ref["std"])
     with pytest.raises(ParameterError, match=r"shape \(263,\)"):
-        load_evaluator(checkpoint_path, mean=ref["mean"][:251], std=ref["std"][:251])
+        load_evaluator(checkpoint_state, mean=ref["mean"][:251], std=ref["std"][:251])
     with pytest.raises(ParameterError, match="> 0"):
-        load_evaluator(checkpoint_path, mean=ref["mean"], std=np.zeros(263))
+        load_evaluator(checkpoint_state, mean=ref["mean"], std=np.zeros(263))
 
 
 def test_embedding_input_errors(evaluator, ref):
