@@ -94,8 +94,9 @@ def test_multimodality_skipped_without_mm_array(embeddings):
     result = evaluate_embeddings(embeddings)
     assert "multimodality" not in result["summary"]
     assert "no mm_motion" in result["info"]["multimodality"]
+    assert evaluate_embeddings(embeddings, metrics="t2m") == result
     with pytest.raises(ParameterError, match="lacks \\['mm_motion'\\]"):
-        evaluate_embeddings(embeddings, metrics="multimodality")
+        evaluate_embeddings(embeddings, metrics=["t2m", "multimodality"])
 
 
 @pytest.mark.parametrize(
@@ -132,3 +133,17 @@ def test_bad_files_and_options(tmp_path, embeddings):
         evaluate_embeddings(embeddings, diversity_times=0)
     with pytest.raises(ParameterError, match="path to an .npz"):
         evaluate_embeddings(3)
+
+
+def test_cli_t2m_metric_on_embedding_file(embeddings, tmp_path):
+    from click.testing import CliRunner
+    from motionkit_cli.main import cli
+
+    del embeddings["mm_motion"]
+    path = tmp_path / "emb.npz"
+    np.savez(path, **embeddings)
+    out = CliRunner().invoke(cli, ["eval", "--metric", "t2m", "--embeddings", str(path), "--format", "json"])
+    assert out.exit_code == 0, out.output
+    assert json.loads(out.output)["summary"] == pytest.approx(evaluate_embeddings(path)["summary"])
+    out = CliRunner().invoke(cli, ["eval", "--metric", "multimodality", "--embeddings", str(path)])
+    assert out.exit_code != 0 and "mm_motion" in out.output and "Traceback" not in out.output

@@ -92,25 +92,27 @@ def _numeric(arrays: dict, key: str, ndim: int, shape_text: str) -> np.ndarray:
 
 
 def _selected_metrics(metrics, arrays: dict) -> tuple[list, dict]:
-    notes = {}
     if metrics is None:
-        selected = list(T2M_METRICS)
-        if "mm_motion" not in arrays:
-            selected.remove("multimodality")
-            notes["multimodality"] = "skipped: the file has no mm_motion array"
-        return selected, notes
-    if isinstance(metrics, str):
+        metrics = ["t2m"]
+    elif isinstance(metrics, str):
         metrics = [metrics]
-    selected = []
+    selected, explicit = [], set()
     for name in metrics:
-        names = T2M_METRICS if name == "t2m" else (name,)
-        for item in names:
-            if item not in T2M_METRICS:
-                raise ParameterError(f"unknown text-to-motion metric {item!r}; expected one of {list(T2M_METRICS)} or 't2m'")
+        if name != "t2m" and name not in T2M_METRICS:
+            raise ParameterError(f"unknown text-to-motion metric {name!r}; expected one of {list(T2M_METRICS)} or 't2m'")
+        if name != "t2m":
+            explicit.add(name)
+        for item in T2M_METRICS if name == "t2m" else (name,):
             if item not in selected:
                 selected.append(item)
     if not selected:
         raise ParameterError("metrics is empty; name at least one of " + ", ".join(T2M_METRICS))
+    notes = {}
+    # "t2m" (and the default) include MultiModality only when the file can
+    # provide it; naming the metric explicitly makes its array required.
+    if "multimodality" in selected and "multimodality" not in explicit and "mm_motion" not in arrays:
+        selected.remove("multimodality")
+        notes["multimodality"] = "skipped: the file has no mm_motion array"
     return [name for name in T2M_METRICS if name in selected], notes
 
 
@@ -143,9 +145,10 @@ def evaluate_embeddings(
         (C, R, D); see the module docstring.
     metrics : None, str or sequence of str, keyword-only
         Any of ``"r_precision"``, ``"matching_score"``, ``"fid"``,
-        ``"diversity"``, ``"multimodality"`` (``"t2m"`` = all five).  ``None``:
-        all five, MultiModality only when the file has ``mm_motion`` (noted in
-        ``info`` otherwise).  A metric named explicitly requires its arrays.
+        ``"diversity"``, ``"multimodality"``, or ``"t2m"`` for all five.
+        ``None`` = ``"t2m"``.  Through ``"t2m"``, MultiModality is computed only
+        when the file has ``mm_motion`` (``info`` says so otherwise); a metric
+        named explicitly requires its arrays.
     seed : int, keyword-only
         Seed of the one ``numpy.random.Generator`` used for all draws (batch
         shuffling, diversity and MultiModality pairs), in that order within each
