@@ -212,3 +212,29 @@ def test_cli_embeddings_are_scored_by_the_t2m_evaluator(tmp_path):
     assert out.exit_code == 0, out.output
     expected = t2m.evaluate_embeddings(path, metrics=["fid", "matching_score"], seed=5)
     assert json.loads(out.output)["summary"] == pytest.approx(expected["summary"])
+
+
+def test_wav_music_matched_by_aist_music_id(tmp_path, clips):
+    pytest.importorskip("librosa")
+    from scipy.io import wavfile
+
+    from motionkit.features import kinematic_beats, music_beats
+    from motionkit.metrics import beat_align_score
+
+    from test_dance_beats import click_track
+
+    pred, music = tmp_path / "pred", tmp_path / "music"
+    pred.mkdir()
+    music.mkdir()
+    joints = pred_clips(clips)["gBR_sBM_cAll_d04_mBR0_ch01"][:480]
+    np.save(pred / "gBR_sBM_cAll_d04_mBR0_ch01.npy", joints[::3])  # 20 FPS prediction
+    audio = click_track(seed=0, bpm=100.0, seconds=8.0, sr=22050)
+    wavfile.write(music / "mBR0.wav", 22050, audio)
+    result = evaluate_dance(pred, music_dir=music, metrics=["bas"], fps=20)
+    row = result["per_sequence"][0]
+    assert row["music"] == "mBR0.wav"
+    joints_60 = load_prediction(pred / "gBR_sBM_cAll_d04_mBR0_ch01.npy", fps=20)[0]
+    beats = music_beats(wavfile.read(music / "mBR0.wav")[1], sr=22050)
+    expected = beat_align_score(beats[beats < len(joints_60) - 1], kinematic_beats(joints_60))
+    assert row["bas"] == pytest.approx(expected, abs=1e-12)
+    assert "librosa bailando" in result["info"]["music_beats"]

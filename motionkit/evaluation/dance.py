@@ -528,6 +528,12 @@ def evaluate_dance(
         summary["bas"] = _nanmean([row["bas"] for row in rows], "bas", undefined)
         info["bas_variant"] = "fact (motion -> music)" if protocol == "fact" else "bailando (music -> motion)"
         info["bas_sigma_frames"] = 3
+        kinds = sorted({"wav" if path.suffix == ".wav" else "beat files" for path in music_paths.values()})
+        recipe = "fact (raw onset, tempo prior from the music id, tightness 100)" if protocol == "fact" else (
+            "bailando (HPSS percussive, median onset, default beat_track)")
+        info["music_beats"] = ", ".join(
+            f"librosa {recipe} at 60 FPS" if kind == "wav" else "beat files (60-FPS frames, as given)" for kind in kinds
+        )
     if want_pfc:
         summary["pfc"] = _nanmean([row["pfc"] for row in rows], "pfc", undefined)
         info["pfc_frame"] = "30 FPS (stride 2 from 60), y-up" + (", 5-s windows" if protocol == "edge" else ", whole clips")
