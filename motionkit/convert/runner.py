@@ -220,60 +220,56 @@ _WORKER: dict = {}
 def _init_worker(state: dict) -> None:
     _WORKER.clear()
     _WORKER.update(state)
+    if state.get("single_thread_blas"):
+        # One BLAS thread per worker process: with N processes on N cores,
+        # OpenBLAS's own threads only oversubscribe (librosa's features run
+        # about 3x faster this way on 2 cores).
+        try:
+            from threadpoolctl import threadpool_limits
+
+            _WORKER["_blas_limit"] = threadpool_limits(1)
+        except ImportError:  # optional: only a speed-up
+            pass
 
 
-def _track_job(track: Track) -> dict:
-    """Compute (or reuse) one track's audio features; runs in a worker."""
-    from .audio import AUDIO_RECIPE, audio_features
+def _writer():
+    # Array writes go through a small thread pool so that the fsync latencies
+    # of one sequence's files overlap; created lazily in each worker process.
+    if "_writer" not in _WORKER:
+        from concurrent.futures import ThreadPoolExecutor
 
-    out = Path(_WORKER["out"])
-    fps = _WORKER["fps"]
-    result = {"key": track.key, "sha256": None, "rows": 0, "error": None}
-    path = Path(track.path)
-    if not path.is_file():
-        result["error"] = f"missing audio file {track.path}"
-        return result
+        _WORKER["_writer"] = ThreadPoolExecutor(max_workers=8)
+    return _WORKER["_writer"]
+
+
+def _write_all(writes) -> None:
+    """Run ``[(function, path, value), ...]`` concurrently; re-raise the first error."""
+    futures = [_writer().submit(function, path, value) for function, path, value in writes]
+    for future in futures:
+        future.result()
+
+
+def _npy_frames(path: Path):
+    """Number of rows of a ``.npy`` file from its header, or None if unreadable."""
+    from numpy.lib import format as npy_format
+
     try:
-        result["sha256"] = sha256_file(path)
-        cache = out / STATE_DIR / "audio" / f"{track.key}.npy"
-        meta_path = cache.with_suffix(".json")
-        meta = {"sha256": result["sha256"], "recipe": AUDIO_RECIPE, "fps": fps, "start_bpm": track.start_bpm}
-        if not _WORKER["overwrite"] and cache.is_file() and meta_path.is_file():
-            try:
-                if json.loads(meta_path.read_text(encoding="utf-8")) == meta:
-                    result["rows"] = int(np.load(cache, mmap_mode="r").shape[0])
-                    return result
-            except (OSError, ValueError):
-                pass  # recompute a damaged cache
-        rows = audio_features(path, fps=fps, start_bpm=track.start_bpm)
-        save_npy(cache, rows)
-        save_json(meta_path, meta)
-        result["rows"] = len(rows)
-    except Exception as error:  # reported per sequence; other tracks go on
-        result["error"] = f"cannot read audio {track.path}: {_format_error(error)}"
-    return result
+        with open(path, "rb") as handle:
+            version = npy_format.read_magic(handle)
+            header = (npy_format.read_array_header_1_0 if version == (1, 0) else npy_format.read_array_header_2_0)
+            shape, _, _ = header(handle)
+        return shape[0] if shape else None
+    except (OSError, ValueError):
+        return None
 
 
-def _track_rows(key: str) -> np.ndarray:
-    cache = _WORKER.setdefault("_track_cache", {})
-    if key not in cache:
-        if len(cache) > 8:
-            cache.clear()
-        cache[key] = load_npy(Path(_WORKER["out"]) / STATE_DIR / "audio" / f"{key}.npy")
-    return cache[key]
-
-
-def _sequence_outputs(out: Path, seq_id: str, extra_names, with_audio: bool, with_texts: bool) -> dict:
+def _sequence_outputs(out: Path, seq_id: str, extra_names) -> dict:
     paths = {
         "new_joint_vecs": out / "new_joint_vecs" / f"{seq_id}.npy",
         "new_joints": out / "new_joints" / f"{seq_id}.npy",
     }
     for name in extra_names:
         paths[name] = out / name / f"{seq_id}.npy"
-    if with_audio:
-        paths["audio_features"] = out / "audio_features" / f"{seq_id}.npy"
-    if with_texts:
-        paths["texts"] = out / "texts" / f"{seq_id}.txt"
     return paths
 
 
@@ -286,9 +282,16 @@ def _base_row(sequence: Sequence, source: str) -> dict:
     return row
 
 
-def _sequence_job(job: tuple) -> dict:
-    """Convert one sequence; runs in a worker.  Never raises for bad input."""
-    sequence, track_sha = job
+def _outputs_intact(out: Path, seq_id: str, previous: dict) -> bool:
+    """Whether the arrays a done-marker lists exist with the recorded frame counts."""
+    expected = previous.get("outputs", {})
+    if not expected or not (out / "texts" / f"{seq_id}.txt").is_file():
+        return False
+    return all(_npy_frames(out / relative) == frames for relative, frames in expected.items())
+
+
+def _sequence_job(sequence: Sequence) -> dict:
+    """Convert one sequence's motion; runs in a worker.  Never raises for bad input."""
     state = _WORKER
     out = Path(state["out"])
     row = _base_row(sequence, state["source"])
@@ -299,26 +302,26 @@ def _sequence_job(job: tuple) -> dict:
         return {"row": {**row, "status": "failed"}, "error": f"cannot read {sequence.input_name}: {error}",
                 "resumed": False, "input_sha256": None}
     input_sha = sha256_bytes(raw)
-    marker = {"input_sha256": input_sha, "track_sha256": track_sha, "fingerprint": state["fingerprint"]}
+    marker = {"input_sha256": input_sha, "fingerprint": state["fingerprint"]}
     if not state["overwrite"] and done_path.is_file():
         try:
             previous = json.loads(done_path.read_text(encoding="utf-8"))
-            if {key: previous.get(key) for key in marker} == marker:
+            if {key: previous.get(key) for key in marker} == marker and _outputs_intact(out, sequence.seq_id, previous):
                 return {"row": previous["row"], "error": None, "resumed": True, "input_sha256": input_sha}
-        except (OSError, ValueError, KeyError):
+        except (OSError, ValueError, KeyError, AttributeError):
             pass  # an unreadable marker means "not done"
     try:
-        row = _convert_one(sequence, raw, row, out)
+        row, outputs = _convert_one(sequence, raw, row, out)
     except Exception as error:
         return {"row": {**row, "status": "failed"}, "error": _format_error(error), "resumed": False,
                 "input_sha256": input_sha}
-    save_json(done_path, {**marker, "row": row})
+    # The marker is written only once every array of the sequence is in place.
+    save_json(done_path, {**marker, "row": row, "outputs": outputs})
     return {"row": row, "error": None, "resumed": False, "input_sha256": input_sha}
 
 
-def _convert_one(sequence: Sequence, raw: bytes, row: dict, out: Path) -> dict:
+def _convert_one(sequence: Sequence, raw: bytes, row: dict, out: Path):
     from ..features import hml263_to_joints, joints_to_hml263, resample
-    from .audio import rows_for_motion
 
     state = _WORKER
     joints, fps_in, extra_outputs, captions = state["load_motion"](sequence, raw, state["context"])
@@ -336,18 +339,14 @@ def _convert_one(sequence: Sequence, raw: bytes, row: dict, out: Path) -> dict:
     if not np.all(np.isfinite(features)):
         raise InputError("the 263-dim features contain NaN (degenerate pose, e.g. hips collinear with up)")
     new_joints = np.asarray(hml263_to_joints(features), dtype=np.float32)
-    audio_rows = None
-    if sequence.track is not None:
-        audio_rows = rows_for_motion(_track_rows(sequence.track), len(features), fps=fps_out)
-    paths = _sequence_outputs(out, sequence.seq_id, list(extra_outputs), audio_rows is not None, True)
-    for name, array in extra_outputs.items():
-        save_npy(paths[name], np.asarray(array, dtype=np.float32))
-    save_npy(paths["new_joints"], new_joints)
-    if audio_rows is not None:
-        save_npy(paths["audio_features"], audio_rows)
-    save_text(paths["texts"], "".join(line + "\n" for line in captions))
-    # The features go last among the arrays: readers list new_joint_vecs/.
-    save_npy(paths["new_joint_vecs"], features)
+    paths = _sequence_outputs(out, sequence.seq_id, list(extra_outputs))
+    arrays = {name: np.asarray(array, dtype=np.float32) for name, array in extra_outputs.items()}
+    arrays["new_joints"] = new_joints
+    arrays["new_joint_vecs"] = features
+    writes = [(save_npy, paths[name], array) for name, array in arrays.items()]
+    writes.append((save_text, out / "texts" / f"{sequence.seq_id}.txt", "".join(line + "\n" for line in captions)))
+    _write_all(writes)
+    outputs = {paths[name].relative_to(out).as_posix(): int(len(array)) for name, array in arrays.items()}
     return {
         **row,
         "fps_in": float(fps_in),
@@ -355,7 +354,56 @@ def _convert_one(sequence: Sequence, raw: bytes, row: dict, out: Path) -> dict:
         "frames": int(len(features)),
         "seconds": round(len(joints) / float(fps_in), 4),
         "status": "ok",
-    }
+    }, outputs
+
+
+def _track_job(job: tuple) -> dict:
+    """Audio features of one track (computed once, cached), then its clips' rows; runs in a worker.
+
+    ``job`` is ``(track, [(seq_id, n_feature_frames), ...])``.
+    """
+    from .audio import AUDIO_RECIPE, audio_features, rows_for_motion
+
+    track, clips = job
+    out = Path(_WORKER["out"])
+    fps = _WORKER["fps"]
+    result = {"key": track.key, "sha256": None, "errors": {}, "error": None}
+    path = Path(track.path)
+    if not path.is_file():
+        result["error"] = f"missing audio file {track.path}"
+        return result
+    try:
+        result["sha256"] = sha256_file(path)
+        cache = out / STATE_DIR / "audio" / f"{track.key}.npy"
+        meta_path = cache.with_suffix(".json")
+        meta = {"sha256": result["sha256"], "recipe": AUDIO_RECIPE, "fps": fps, "start_bpm": track.start_bpm}
+        rows = None
+        fresh = False
+        if not _WORKER["overwrite"] and cache.is_file() and meta_path.is_file():
+            try:
+                if json.loads(meta_path.read_text(encoding="utf-8")) == meta:
+                    rows = load_npy(cache)
+            except (OSError, ValueError):
+                rows = None  # recompute a damaged cache
+        if rows is None:
+            rows = audio_features(path, fps=fps, start_bpm=track.start_bpm)
+            save_npy(cache, rows)
+            save_json(meta_path, meta)
+            fresh = True
+    except Exception as error:  # reported for every clip of the track; other tracks go on
+        result["error"] = f"cannot read audio {track.path}: {_format_error(error)}"
+        return result
+    writes = []
+    for seq_id, n_frames in clips:
+        target = out / "audio_features" / f"{seq_id}.npy"
+        if not fresh and not _WORKER["overwrite"] and _npy_frames(target) == n_frames:
+            continue  # written by a previous run from the same track features
+        try:
+            writes.append((save_npy, target, rows_for_motion(rows, n_frames, fps=fps)))
+        except Exception as error:
+            result["errors"][seq_id] = _format_error(error)
+    _write_all(writes)
+    return result
 
 
 # --------------------------------------------------------------------------- pool
@@ -363,16 +411,29 @@ def _convert_one(sequence: Sequence, raw: bytes, row: dict, out: Path) -> dict:
 
 def _executor(jobs: int, state: dict):
     methods = multiprocessing.get_all_start_methods()
-    # fork starts workers in milliseconds with numpy already imported; the
-    # workers share no locks with the parent (which runs no threads here).
+    # fork starts workers in milliseconds with numpy (and, for the audio stage,
+    # librosa with its numba functions) already imported and compiled.
     context = multiprocessing.get_context("fork" if "fork" in methods and sys.platform != "darwin" else "spawn")
-    return ProcessPoolExecutor(max_workers=jobs, mp_context=context, initializer=_init_worker, initargs=(state,))
+    return ProcessPoolExecutor(max_workers=jobs, mp_context=context, initializer=_init_worker,
+                               initargs=({**state, "single_thread_blas": True},))
 
 
-def _map(function, items, *, jobs: int, state: dict, progress, label: str) -> list:
-    """``[function(item) for item in items]`` in order, in ``jobs`` processes, with progress."""
+def _map(function, items, *, jobs: int, state: dict, progress, label: str, background=None) -> list:
+    """``[function(item) for item in items]`` in order, in ``jobs`` processes, with progress.
+
+    ``background`` (a callable) runs in a thread of this process while the
+    workers are busy (used to import librosa once, for the next stage).
+    """
     results = [None] * len(items)
+    thread = None
+    if background is not None:
+        import threading
+
+        thread = threading.Thread(target=background, daemon=True)
     if not items:
+        if thread is not None:
+            thread.start()
+            thread.join()
         return results
     with progress(len(items), label) as bar:
         if jobs <= 1:
@@ -383,14 +444,35 @@ def _map(function, items, *, jobs: int, state: dict, progress, label: str) -> li
                     results[index] = function(item)
                     bar.update(1)
             finally:
+                writer = _WORKER.get("_writer")
                 _init_worker(previous)
+                if writer is not None:
+                    writer.shutdown()
+            if thread is not None:
+                thread.start()
+                thread.join()
             return results
         with _executor(jobs, state) as pool:
-            chunk = max(1, min(16, len(items) // (jobs * 8)))
-            for index, result in enumerate(pool.map(function, items, chunksize=chunk)):
+            chunk = max(1, min(8, len(items) // (jobs * 16)))
+            iterator = pool.map(function, items, chunksize=chunk)
+            if thread is not None:
+                thread.start()  # after the workers were forked
+            for index, result in enumerate(iterator):
                 results[index] = result
                 bar.update(1)
+    if thread is not None:
+        thread.join()
     return results
+
+
+def _import_librosa() -> None:
+    try:
+        import librosa  # noqa: F401
+        import librosa.beat  # noqa: F401
+        import librosa.feature  # noqa: F401
+        import librosa.onset  # noqa: F401
+    except Exception:  # the audio stage reports a real problem itself
+        pass
 
 
 class _NoProgress:
@@ -410,10 +492,6 @@ class _NoProgress:
 # --------------------------------------------------------------------------- run
 
 
-def _resample_method_chooser(option: str):
-    return _ResampleChooser(option)
-
-
 class _ResampleChooser:
     """Picklable ``(fps_in, fps_out) -> method`` for the ``--resample`` option."""
 
@@ -425,6 +503,15 @@ class _ResampleChooser:
             return self.option
         ratio = fps_in / fps_out
         return "stride" if abs(ratio - round(ratio)) < 1e-9 and round(ratio) >= 1 else "linear"
+
+
+def _remove_outputs(out: Path, seq_id: str) -> None:
+    for path in [out / STATE_DIR / "done" / f"{seq_id}.json", out / "texts" / f"{seq_id}.txt",
+                 *(folder / f"{seq_id}.npy" for folder in out.iterdir() if folder.is_dir())]:
+        try:
+            path.unlink()
+        except (FileNotFoundError, IsADirectoryError):
+            pass
 
 
 def run_conversion(conversion: Conversion, *, jobs: int = 1, overwrite: bool = False, progress=None) -> dict:
@@ -461,7 +548,7 @@ def run_conversion(conversion: Conversion, *, jobs: int = 1, overwrite: bool = F
         "fingerprint": fingerprint,
         "load_motion": conversion.load_motion,
         "context": conversion.context,
-        "resample_method": _resample_method_chooser(options.get("resample", "auto")),
+        "resample_method": _ResampleChooser(options.get("resample", "auto")),
     }
     sequences = sorted(conversion.sequences, key=lambda s: s.seq_id)
     ids = [s.seq_id for s in sequences]
@@ -469,26 +556,39 @@ def run_conversion(conversion: Conversion, *, jobs: int = 1, overwrite: bool = F
         duplicates = sorted({i for i in ids if ids.count(i) > 1})
         raise MotionkitError(f"several input files map to the same output id: {', '.join(duplicates[:5])}")
     pending = [s for s in sequences if s.status == "pending" and s.error is None]
-
-    # 1. Audio tracks, each once.
-    needed = sorted({s.track for s in pending if s.track is not None})
-    track_list = [conversion.tracks[key] for key in needed]
-    track_results = {
-        r["key"]: r for r in _map(_track_job, track_list, jobs=min(jobs, max(1, len(track_list))), state=state,
-                                  progress=progress, label="audio tracks")
-    }
-    for sequence in pending:
-        if sequence.track is not None and track_results[sequence.track]["error"]:
-            sequence.error = track_results[sequence.track]["error"]
+    for sequence in pending:  # a missing audio file is known before any work
+        if sequence.track is not None and not Path(conversion.tracks[sequence.track].path).is_file():
+            sequence.error = f"missing audio file {conversion.tracks[sequence.track].path}"
     runnable = [s for s in pending if s.error is None]
+    needs_audio = any(s.track is not None for s in runnable)
 
-    # 2. Motions.
-    jobs_list = [(s, track_results[s.track]["sha256"] if s.track else None) for s in runnable]
-    results = _map(_sequence_job, jobs_list, jobs=jobs, state=state, progress=progress, label="sequences")
+    # 1. Motions.
+    results = _map(_sequence_job, runnable, jobs=jobs, state=state, progress=progress, label="sequences",
+                   background=_import_librosa if needs_audio and jobs > 1 else None)
     by_id = {s.seq_id: r for s, r in zip(runnable, results)}
 
+    # 2. Audio: each distinct track once, then the rows of each of its clips.
+    clips_of = {}
+    for sequence in runnable:
+        result = by_id[sequence.seq_id]
+        if sequence.track is not None and not result["error"]:
+            clips_of.setdefault(sequence.track, []).append((sequence.seq_id, int(result["row"]["frames"])))
+    track_jobs = [(conversion.tracks[key], clips_of[key]) for key in sorted(clips_of)]
+    track_results = _map(_track_job, track_jobs, jobs=min(jobs, max(1, len(track_jobs))), state=state,
+                         progress=progress, label="audio tracks")
+    input_checksums = dict(conversion.inputs)
+    for (track, clips), result in zip(track_jobs, track_results):
+        if result["sha256"]:
+            input_checksums[track.input_name] = result["sha256"]
+        for seq_id, _ in clips:
+            error = result["error"] or result["errors"].get(seq_id)
+            if error:
+                by_id[seq_id] = {**by_id[seq_id], "error": error,
+                                 "row": {**by_id[seq_id]["row"], "status": "failed"}}
+                _remove_outputs(out, seq_id)
+
     # 3. Index, errors, splits, statistics, manifest.
-    rows, errors, input_checksums = [], [], dict(conversion.inputs)
+    rows, errors = [], []
     for sequence in sequences:
         if sequence.seq_id in by_id:
             result = by_id[sequence.seq_id]
@@ -505,10 +605,6 @@ def run_conversion(conversion: Conversion, *, jobs: int = 1, overwrite: bool = F
                 row["status"] = "failed"
                 errors.append({"id": sequence.seq_id, "input": sequence.input_name, "error": sequence.error})
         rows.append(row)
-    for key in needed:
-        result = track_results[key]
-        if result["sha256"]:
-            input_checksums[conversion.tracks[key].input_name] = result["sha256"]
 
     ok_rows = [row for row in rows if row["status"] == "ok"]
     split_ids = {split: [row["id"] for row in ok_rows if row["split"] == split] for split in SPLITS}
@@ -541,7 +637,7 @@ def run_conversion(conversion: Conversion, *, jobs: int = 1, overwrite: bool = F
         "fps": TARGET_FPS,
         "options": options,
         "counts": counts,
-        "statistics": {"Mean/Std from": stats_split, "sequences": len(stats_ids),
+        "statistics": {"from_split": stats_split, "sequences": len(stats_ids),
                        "function": "motionkit.features.mean_std"},
         "inputs": {name: input_checksums[name] for name in sorted(input_checksums)},
         "layout": {
@@ -553,13 +649,12 @@ def run_conversion(conversion: Conversion, *, jobs: int = 1, overwrite: bool = F
         },
     }
     save_json(out / "manifest.json", manifest)
-    resumed = sum(1 for r in results if r and r["resumed"])
     return {
         "out": str(out),
         "counts": counts,
         "errors": errors,
-        "resumed": resumed,
-        "converted": sum(1 for r in results if r and not r["resumed"] and not r["error"]),
+        "resumed": sum(1 for r in results if r and r["resumed"]),
+        "converted": sum(1 for r in by_id.values() if not r["resumed"] and not r["error"]),
         "seconds": time.perf_counter() - started,
         "warnings": list(conversion.warnings),
     }
