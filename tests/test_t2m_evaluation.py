@@ -147,3 +147,15 @@ def test_cli_t2m_metric_on_embedding_file(embeddings, tmp_path):
     assert json.loads(out.output)["summary"] == pytest.approx(evaluate_embeddings(path)["summary"])
     out = CliRunner().invoke(cli, ["eval", "--metric", "multimodality", "--embeddings", str(path)])
     assert out.exit_code != 0 and "mm_motion" in out.output and "Traceback" not in out.output
+
+
+def test_t2m_modules_do_not_import_torch():
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, motionkit.metrics, motionkit.evaluation.t2m, motionkit.t2m, motionkit.t2m.text; "
+        "print('torch' in sys.modules)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"
