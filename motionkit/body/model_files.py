@@ -117,7 +117,6 @@ def _read_npz(path: Path) -> dict:
             for name in missing_objects:
                 with archive.open(name + ".npy") as member:
                     version = npy_format.read_magic(member)
-                    npy_format._check_version(version)
                     if version == (1, 0):
                         npy_format.read_array_header_1_0(member)
                     else:

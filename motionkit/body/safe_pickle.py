@@ -12,6 +12,7 @@ called.  chumpy itself is never needed (it does not install on numpy >= 1.24).
 
 from __future__ import annotations
 
+import _compat_pickle
 import codecs
 import io
 import pickle
@@ -82,9 +83,16 @@ def _numpy_globals() -> dict:
     for module in ("numpy.core.multiarray", "numpy._core.multiarray"):
         for name, obj in allowed.items():
             table[(module, name)] = obj
+    try:
+        from numpy._core import numeric
+    except ImportError:  # numpy < 2
+        from numpy.core import numeric
     for module in ("numpy", "numpy.core.numeric", "numpy._core.numeric"):
         table[(module, "ndarray")] = np.ndarray
         table[(module, "dtype")] = np.dtype
+    if hasattr(numeric, "_frombuffer"):  # protocol-5 pickles of arrays
+        table[("numpy.core.numeric", "_frombuffer")] = numeric._frombuffer
+        table[("numpy._core.numeric", "_frombuffer")] = numeric._frombuffer
     table[("numpy", "ndarray")] = np.ndarray
     table[("numpy", "dtype")] = np.dtype
     # numpy >= 1.25 pickles dtypes as numpy.dtypes.Float64DType etc.
@@ -119,6 +127,12 @@ class _RestrictedUnpickler(pickle.Unpickler):
     def find_class(self, module, name):
         if _RestrictedUnpickler._table is None:
             _RestrictedUnpickler._table = {**_numpy_globals(), **_BUILTINS}
+        # Python-2 names (what fix_imports does in the default find_class;
+        # such names never occur in Python-3 pickles, so mapping always is safe).
+        if (module, name) in _compat_pickle.NAME_MAPPING:
+            module, name = _compat_pickle.NAME_MAPPING[(module, name)]
+        elif module in _compat_pickle.IMPORT_MAPPING:
+            module = _compat_pickle.IMPORT_MAPPING[module]
         key = (module, name)
         if key in self._table:
             return self._table[key]
