@@ -78,7 +78,8 @@ def _dance(metrics, pred, gt, music, fps, protocol, input_kind, gt_split) -> dic
 @click.option("--gt", type=click.Path(file_okay=False), help="Converted AIST++ folder (joints60/) or folder of 60-FPS joints.")
 @click.option("--music", type=click.Path(file_okay=False), help="Folder of .wav music or 60-FPS beat files (.npy/.txt).")
 @click.option("--fps", type=float, default=20.0, show_default=True, help="Frame rate of the predictions.")
-@click.option("--protocol", type=click.Choice(["bailando", "fact", "edge"]), default="bailando", show_default=True)
+@click.option("--protocol", type=click.Choice(["bailando", "fact", "edge"]), default="bailando", show_default=True,
+              help="Dance protocol: frames scored, zero-start, BAS variant, PFC windows (docs/dance_metrics.md).")
 @click.option("--input", "input_kind", type=click.Choice(["auto", "hml263", "joints"]), default="auto",
               show_default=True, help="What the prediction files hold (auto: by shape).")
 @click.option("--gt-split", default=None, help="Restrict the reference bank to split lists of --gt (e.g. test, test+val).")

@@ -238,3 +238,25 @@ def test_wav_music_matched_by_aist_music_id(tmp_path, clips):
     expected = beat_align_score(beats[beats < len(joints_60) - 1], kinematic_beats(joints_60))
     assert row["bas"] == pytest.approx(expected, abs=1e-12)
     assert "librosa bailando" in result["info"]["music_beats"]
+
+
+def test_converted_aist_folder_end_to_end(tmp_path):
+    """motionkit's own AIST++ converter output is a valid --gt; a set scored against itself has FID 0."""
+    from motionkit.convert.aistpp import aist_conversion
+    from motionkit.convert.demo import make_aist_corpus
+    from motionkit.convert.runner import run_conversion
+
+    corpus, out = tmp_path / "aist", tmp_path / "out"
+    make_aist_corpus(corpus, durations=[8.0, 8.5, 9.0, 9.5], seed=3)
+    run_conversion(aist_conversion(corpus, out), jobs=1)
+    converted = sorted(p.stem for p in (out / "joints60").glob("*.npy"))
+    assert len(converted) >= 3
+    # The clips are shorter than 1200 frames, so the "generated" set equals the bank.
+    same = evaluate_dance(out / "joints60", gt_dir=out, metrics=["fid_k", "fid_g"], fps=60)
+    assert abs(same["summary"]["fid_k"]) < 1e-6 and abs(same["summary"]["fid_g"]) < 1e-6
+    assert same["info"]["reference_clips"] == len(converted)
+    # 20-FPS HumanML3D features with the corpus's wav music, matched by music id.
+    result = evaluate_dance(out / "new_joint_vecs", gt_dir=out, music_dir=corpus / "music", fps=20)
+    assert set(result["summary"]) == {"fid_k", "fid_g", "div_k", "div_g", "bas", "pfc"}
+    assert all(row["music"] == row["id"].split("_")[4] + ".wav" for row in result["per_sequence"])
+    assert result["info"]["joints"] == 22 and result["info"]["kinetic_dim"] == 66
