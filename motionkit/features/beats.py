@@ -31,7 +31,8 @@ BEAT_VARIANTS = ("bailando", "fact")
 #: Hop length (samples) of the reference onset envelopes: with ``sr = 512 * fps``
 #: every onset frame is one motion frame.
 HOP_LENGTH = 512
-_TEMPO_BASE = {"mBR": 80, "mPO": 80, "mLO": 80, "mMH": 80, "mLH": 80, "mWA": 80, "mKR": 80, "mJS": 80, "mJB": 80}
+#: AIST++ genres whose tempo prior is 80 + 10 * digit BPM (mHO: 110 + 5 * digit).
+_TEN_BPM_GENRES = ("mBR", "mPO", "mLO", "mMH", "mLH", "mWA", "mKR", "mJS", "mJB")
 
 
 def _strict_minima(signal: np.ndarray, order: int) -> np.ndarray:
@@ -119,8 +120,8 @@ def aist_music_tempo(name: str) -> float:
     genre, digit = music_id[:3], int(music_id[3])
     if genre == "mHO":
         return float(110 + 5 * digit)
-    if genre in _TEMPO_BASE:
-        return float(_TEMPO_BASE[genre] + 10 * digit)
+    if genre in _TEN_BPM_GENRES:
+        return float(80 + 10 * digit)
     raise ParameterError(f"unknown AIST++ music genre {genre!r} in {name!r}")
 
 
