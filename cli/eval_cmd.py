@@ -84,7 +84,7 @@ def _dance(metrics, pred, gt, music, fps, protocol, input_kind, gt_split) -> dic
               show_default=True, help="What the prediction files hold (auto: by shape).")
 @click.option("--gt-split", default=None, help="Restrict the reference bank to split lists of --gt (e.g. test, test+val).")
 @click.option("--embeddings", type=click.Path(dir_okay=False), help="Cached text-to-motion evaluator embeddings (.npz).")
-@click.option("--seed", type=int, default=None, help="Seed of the sampled text-to-motion metrics (default 0).")
+@click.option("--seed", type=int, default=None, help="Seed of the sampled text-to-motion metrics (default 0); dance metrics are deterministic.")
 @click.option("--replications", type=int, default=1, show_default=True, help="Replications of the text-to-motion metrics.")
 @click.option("--format", "fmt", type=click.Choice(["table", "json", "csv"]), default="table", show_default=True)
 def eval_command(metrics, pred, gt, music, fps, protocol, input_kind, gt_split, embeddings, seed, replications, fmt):
@@ -99,6 +99,8 @@ def eval_command(metrics, pred, gt, music, fps, protocol, input_kind, gt_split, 
     dance_chosen = [m for m in chosen if m in DANCE_CHOICES]
     if t2m_chosen and dance_chosen:
         raise click.ClickException("choose either dance metrics or text-to-motion metrics, not both in one call")
+    if embeddings is not None and pred is not None:
+        raise click.ClickException("give either --embeddings (text-to-motion) or --pred (dance), not both")
     try:
         if t2m_chosen or (embeddings is not None and not dance_chosen):
             result = _t2m(embeddings, t2m_chosen, seed, replications)

@@ -190,6 +190,7 @@ def test_cli_table_and_csv(folders):
         (lambda gt, pred, music, tmp: ["--pred", tmp / "bad"], "cannot read shape"),
         (lambda gt, pred, music, tmp: ["--metric", "r_precision"], "--embeddings"),
         (lambda gt, pred, music, tmp: ["--metric", "bas", "--metric", "fid"], "either"),
+        (lambda gt, pred, music, tmp: ["--pred", pred, "--embeddings", tmp / "e.npz"], "either"),
     ],
 )
 def test_cli_errors_are_one_line(folders, tmp_path, make_args, message):
