@@ -217,6 +217,17 @@ def _format_error(error: BaseException) -> str:
 _WORKER: dict = {}
 
 
+def _single_thread_blas():
+    """Context manager limiting BLAS / OpenMP pools to one thread (no-op without threadpoolctl)."""
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:  # optional: results could then depend on --jobs in the last bits
+        import contextlib
+
+        return contextlib.nullcontext()
+    return threadpool_limits(1)
+
+
 def _init_worker(state: dict) -> None:
     _WORKER.clear()
     _WORKER.update(state)
@@ -224,12 +235,7 @@ def _init_worker(state: dict) -> None:
         # One BLAS thread per worker process: with N processes on N cores,
         # OpenBLAS's own threads only oversubscribe (librosa's features run
         # about 3x faster this way on 2 cores).
-        try:
-            from threadpoolctl import threadpool_limits
-
-            _WORKER["_blas_limit"] = threadpool_limits(1)
-        except ImportError:  # optional: only a speed-up
-            pass
+        _WORKER["_blas_limit"] = _single_thread_blas()
 
 
 def _writer():
@@ -440,9 +446,12 @@ def _map(function, items, *, jobs: int, state: dict, progress, label: str, backg
             previous = dict(_WORKER)
             _init_worker(state)
             try:
-                for index, item in enumerate(items):
-                    results[index] = function(item)
-                    bar.update(1)
+                # Same BLAS threading as the workers, so that floating-point
+                # sums (MFCC, mel filters) do not depend on --jobs.
+                with _single_thread_blas():
+                    for index, item in enumerate(items):
+                        results[index] = function(item)
+                        bar.update(1)
             finally:
                 writer = _WORKER.get("_writer")
                 _init_worker(previous)
