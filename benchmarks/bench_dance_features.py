@@ -77,7 +77,8 @@ def bench_clip(n_frames: int, repeat: int, reference_dir: str | None) -> None:
     t_ref_geo = time.perf_counter() - start
     print(f"  reference kinetic   {t_ref_kin * 1e3:8.1f} ms  ({t_ref_kin / t_kin:6.0f}x)")
     print(f"  reference geometric {t_ref_geo * 1e3:8.1f} ms  ({t_ref_geo / t_geo:6.0f}x)")
-    print(f"  reference both      {(t_ref_kin + t_ref_geo) * 1e3:8.1f} ms  ({(t_ref_kin + t_ref_geo) / (t_kin + t_geo):6.0f}x)")
+    t_ref, t_ours = t_ref_kin + t_ref_geo, t_kin + t_geo
+    print(f"  reference both      {t_ref * 1e3:8.1f} ms  ({t_ref / t_ours:6.0f}x)")
     print(
         f"  max |difference|: kinetic {np.max(np.abs(ref_k - kinetic_features(clip))):.3g}, "
         f"geometric {np.max(np.abs(ref_g - geometric_features(clip))):.3g}"
@@ -98,8 +99,10 @@ def bench_bank(n_clips: int) -> None:
         elapsed = time.perf_counter() - start
     total = int(lengths.sum())
     print(f"reference bank: {n_clips} clips, {total} frames ({total / 60 / 3600:.2f} h at 60 FPS)")
-    print(f"  motionkit reference_bank (read + kinetic + geometric): {elapsed:.1f} s "
-          f"({total / elapsed / 1e3:.0f} k frames/s), features {bank['kinetic'].shape}, {bank['geometric'].shape}")
+    print(
+        f"  motionkit reference_bank (read + kinetic + geometric): {elapsed:.1f} s "
+        f"({total / elapsed / 1e3:.0f} k frames/s), features {bank['kinetic'].shape}, {bank['geometric'].shape}"
+    )
 
 
 def main() -> None:

@@ -74,18 +74,46 @@ def _dance(metrics, pred, gt, music, fps, protocol, input_kind, gt_split) -> dic
     help="Metric to compute (repeatable). Dance: bas, fid_k, fid_g, div_k, div_g, pfc, all (default). "
     "Text-to-motion (with --embeddings): r_precision, matching_score, fid, diversity, multimodality, t2m.",
 )
-@click.option("--pred", type=click.Path(file_okay=False), help="Folder of generated dances (.npy: (T,263) or (T,22|24,3)).")
-@click.option("--gt", type=click.Path(file_okay=False), help="Converted AIST++ folder (joints60/) or folder of 60-FPS joints.")
-@click.option("--music", type=click.Path(file_okay=False), help="Folder of .wav music or 60-FPS beat files (.npy/.txt).")
+@click.option(
+    "--pred", type=click.Path(file_okay=False), help="Folder of generated dances (.npy: (T,263) or (T,22|24,3))."
+)
+@click.option(
+    "--gt", type=click.Path(file_okay=False), help="Converted AIST++ folder (joints60/) or folder of 60-FPS joints."
+)
+@click.option(
+    "--music", type=click.Path(file_okay=False), help="Folder of .wav music or 60-FPS beat files (.npy/.txt)."
+)
 @click.option("--fps", type=float, default=20.0, show_default=True, help="Frame rate of the predictions.")
-@click.option("--protocol", type=click.Choice(["bailando", "fact", "edge"]), default="bailando", show_default=True,
-              help="Dance protocol: frames scored, zero-start, BAS variant, PFC windows (docs/dance_metrics.md).")
-@click.option("--input", "input_kind", type=click.Choice(["auto", "hml263", "joints"]), default="auto",
-              show_default=True, help="What the prediction files hold (auto: by shape).")
-@click.option("--gt-split", default=None, help="Restrict the reference bank to split lists of --gt (e.g. test, test+val).")
-@click.option("--embeddings", type=click.Path(dir_okay=False), help="Cached text-to-motion evaluator embeddings (.npz).")
-@click.option("--seed", type=int, default=None, help="Seed of the sampled text-to-motion metrics (default 0); dance metrics are deterministic.")
-@click.option("--replications", type=int, default=1, show_default=True, help="Replications of the text-to-motion metrics.")
+@click.option(
+    "--protocol",
+    type=click.Choice(["bailando", "fact", "edge"]),
+    default="bailando",
+    show_default=True,
+    help="Dance protocol: frames scored, zero-start, BAS variant, PFC windows (docs/dance_metrics.md).",
+)
+@click.option(
+    "--input",
+    "input_kind",
+    type=click.Choice(["auto", "hml263", "joints"]),
+    default="auto",
+    show_default=True,
+    help="What the prediction files hold (auto: by shape).",
+)
+@click.option(
+    "--gt-split", default=None, help="Restrict the reference bank to split lists of --gt (e.g. test, test+val)."
+)
+@click.option(
+    "--embeddings", type=click.Path(dir_okay=False), help="Cached text-to-motion evaluator embeddings (.npz)."
+)
+@click.option(
+    "--seed",
+    type=int,
+    default=None,
+    help="Seed of the sampled text-to-motion metrics (default 0); dance metrics are deterministic.",
+)
+@click.option(
+    "--replications", type=int, default=1, show_default=True, help="Replications of the text-to-motion metrics."
+)
 @click.option("--format", "fmt", type=click.Choice(["table", "json", "csv"]), default="table", show_default=True)
 def eval_command(metrics, pred, gt, music, fps, protocol, input_kind, gt_split, embeddings, seed, replications, fmt):
     """Score generated motion: AIST++ dance metrics or text-to-motion metrics.

@@ -209,7 +209,9 @@ def test_cli_embeddings_are_scored_by_the_t2m_evaluator(tmp_path):
     rng = np.random.default_rng(3)
     path = tmp_path / "emb.npz"
     np.savez(path, text=rng.normal(size=(64, 8)), motion=rng.normal(size=(64, 8)), gt_motion=rng.normal(size=(80, 8)))
-    out = run_cli("--embeddings", path, "--metric", "fid", "--metric", "matching_score", "--seed", 5, "--format", "json")
+    out = run_cli(
+        "--embeddings", path, "--metric", "fid", "--metric", "matching_score", "--seed", 5, "--format", "json"
+    )
     assert out.exit_code == 0, out.output
     expected = t2m.evaluate_embeddings(path, metrics=["fid", "matching_score"], seed=5)
     assert json.loads(out.output)["summary"] == pytest.approx(expected["summary"])

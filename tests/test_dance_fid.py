@@ -37,9 +37,7 @@ def test_fid_matches_bailando_calc_fid(ref, kind):
 @pytest.mark.parametrize("kind", ["k", "g"])
 def test_frechet_distance_matches_text_to_motion(ref, kind):
     gt_n, pred_n = normalize_by(ref[f"gt_{kind}"], ref[f"pred_{kind}"])
-    value = frechet_distance(
-        pred_n.mean(0), np.cov(pred_n, rowvar=False), gt_n.mean(0), np.cov(gt_n, rowvar=False)
-    )
+    value = frechet_distance(pred_n.mean(0), np.cov(pred_n, rowvar=False), gt_n.mean(0), np.cov(gt_n, rowvar=False))
     assert value == pytest.approx(float(ref[f"t2m_fd_{kind}_normalized"]), rel=1e-6)
 
 

@@ -491,8 +491,9 @@ def evaluate_dance(
         info["joints_note"] = f"predictions mix {sorted(joint_counts)} joints; features use the first {num_joints}"
     if set_metrics:
         if bank is None:
-            bank = reference_bank(reference_paths(gt_dir, split=gt_split), protocol=protocol,
-                                  num_joints=num_joints, progress=progress)
+            bank = reference_bank(
+                reference_paths(gt_dir, split=gt_split), protocol=protocol, num_joints=num_joints, progress=progress
+            )
         bank_k, bank_g = bank["kinetic"], bank["geometric"]
         if bank_k.shape[1] != 3 * num_joints:
             raise ParameterError(
@@ -513,7 +514,9 @@ def evaluate_dance(
         info["reference_clips"] = len(bank["ids"])
         info["reference_split"] = gt_split or "all"
         info["feature_frames"] = (
-            f"{FACT_SEED_FRAMES}..{FACT_SEED_FRAMES + FEATURE_FRAMES - 1}" if protocol == "fact" else f"first {FEATURE_FRAMES}"
+            f"{FACT_SEED_FRAMES}..{FACT_SEED_FRAMES + FEATURE_FRAMES - 1}"
+            if protocol == "fact"
+            else f"first {FEATURE_FRAMES}"
         )
         info["kinetic_dim"] = int(bank_k.shape[1])
         if num_joints != 24:
@@ -529,14 +532,19 @@ def evaluate_dance(
         info["bas_variant"] = "fact (motion -> music)" if protocol == "fact" else "bailando (music -> motion)"
         info["bas_sigma_frames"] = 3
         kinds = sorted({"wav" if path.suffix == ".wav" else "beat files" for path in music_paths.values()})
-        recipe = "fact (raw onset, tempo prior from the music id, tightness 100)" if protocol == "fact" else (
-            "bailando (HPSS percussive, median onset, default beat_track)")
+        recipe = (
+            "fact (raw onset, tempo prior from the music id, tightness 100)"
+            if protocol == "fact"
+            else ("bailando (HPSS percussive, median onset, default beat_track)")
+        )
         info["music_beats"] = ", ".join(
             f"librosa {recipe} at 60 FPS" if kind == "wav" else "beat files (60-FPS frames, as given)" for kind in kinds
         )
     if want_pfc:
         summary["pfc"] = _nanmean([row["pfc"] for row in rows], "pfc", undefined)
-        info["pfc_frame"] = "30 FPS (stride 2 from 60), y-up" + (", 5-s windows" if protocol == "edge" else ", whole clips")
+        info["pfc_frame"] = "30 FPS (stride 2 from 60), y-up" + (
+            ", 5-s windows" if protocol == "edge" else ", whole clips"
+        )
     if undefined:
         info["undefined"] = "; ".join(
             f"{name} undefined for {count} sequences (no music beats / static root), left out of the mean"

@@ -52,7 +52,9 @@ def _strict_minima(signal: np.ndarray, order: int) -> np.ndarray:
     return np.flatnonzero(is_minimum).astype(np.int64)
 
 
-def kinematic_beats(joints, *, variant: str = "bailando", sigma: float | None = None, order: int | None = None) -> np.ndarray:
+def kinematic_beats(
+    joints, *, variant: str = "bailando", sigma: float | None = None, order: int | None = None
+) -> np.ndarray:
     """Motion beats: frames where the body's speed has a local minimum.
 
     Parameters
@@ -138,7 +140,9 @@ def _music_id(name: str) -> str:
     )
 
 
-def music_beats(audio, *, sr: float, fps: float = 60, variant: str = "bailando", start_bpm: float | None = None) -> np.ndarray:
+def music_beats(
+    audio, *, sr: float, fps: float = 60, variant: str = "bailando", start_bpm: float | None = None
+) -> np.ndarray:
     """Music beats of an audio signal, as frame indices at ``fps``.
 
     Parameters

@@ -37,10 +37,30 @@ GEOMETRIC_VARIANTS = ("reference", "corrected")
 
 # SMPL joint indices under the names the reference uses.
 _J = {
-    "root": 0, "lhip": 1, "rhip": 2, "belly": 3, "lknee": 4, "rknee": 5, "spine": 6,
-    "lankle": 7, "rankle": 8, "chest": 9, "ltoes": 10, "rtoes": 11, "neck": 12,
-    "linshoulder": 13, "rinshoulder": 14, "head": 15, "lshoulder": 16, "rshoulder": 17,
-    "lelbow": 18, "relbow": 19, "lwrist": 20, "rwrist": 21, "lhand": 22, "rhand": 23,
+    "root": 0,
+    "lhip": 1,
+    "rhip": 2,
+    "belly": 3,
+    "lknee": 4,
+    "rknee": 5,
+    "spine": 6,
+    "lankle": 7,
+    "rankle": 8,
+    "chest": 9,
+    "ltoes": 10,
+    "rtoes": 11,
+    "neck": 12,
+    "linshoulder": 13,
+    "rinshoulder": 14,
+    "head": 15,
+    "lshoulder": 16,
+    "rshoulder": 17,
+    "lelbow": 18,
+    "relbow": 19,
+    "lwrist": 20,
+    "rwrist": 21,
+    "lhand": 22,
+    "rhand": 23,
 }
 
 

@@ -95,7 +95,9 @@ def beat_align_score(music_beats, motion_beats, *, sigma: float = 3, variant: st
     if queries.size == 0:
         if variant == "fact":
             return 0.0
-        warnings.warn("no music beats: the Bailando beat alignment score is undefined (NaN)", RuntimeWarning, stacklevel=2)
+        warnings.warn(
+            "no music beats: the Bailando beat alignment score is undefined (NaN)", RuntimeWarning, stacklevel=2
+        )
         return float("nan")
     if targets.size == 0:
         return 0.0

@@ -32,9 +32,7 @@ def _as_generator(rng):
         return rng
     if isinstance(rng, (int, np.integer)) and not isinstance(rng, bool):
         return np.random.default_rng(int(rng))
-    raise ParameterError(
-        f"rng must be None, an int seed, a numpy Generator or a RandomState, got {type(rng).__name__}"
-    )
+    raise ParameterError(f"rng must be None, an int seed, a numpy Generator or a RandomState, got {type(rng).__name__}")
 
 
 def diversity(feats, *, n_pairs=None, rng=None) -> float:
@@ -81,9 +79,7 @@ def diversity(feats, *, n_pairs=None, rng=None) -> float:
     if isinstance(n_pairs, bool) or not isinstance(n_pairs, (int, np.integer)):
         raise ParameterError(f"n_pairs must be None or an int, got {n_pairs!r}")
     if not 1 <= n_pairs <= num_samples:
-        raise ParameterError(
-            f"n_pairs must be between 1 and the number of samples ({num_samples}), got {n_pairs}"
-        )
+        raise ParameterError(f"n_pairs must be between 1 and the number of samples ({num_samples}), got {n_pairs}")
     generator = _as_generator(rng)
     first = generator.choice(num_samples, int(n_pairs), replace=False)
     second = generator.choice(num_samples, int(n_pairs), replace=False)

@@ -81,15 +81,11 @@ def frechet_distance(mu1, sigma1, mu2, sigma2) -> float:
         raise ParameterError(f"means must be vectors of the same length, got {mu1.shape} and {mu2.shape}")
     dim = mu1.shape[0]
     if sigma1.shape != (dim, dim) or sigma2.shape != (dim, dim):
-        raise ParameterError(
-            f"covariances must have shape ({dim}, {dim}), got {sigma1.shape} and {sigma2.shape}"
-        )
+        raise ParameterError(f"covariances must have shape ({dim}, {dim}), got {sigma1.shape} and {sigma2.shape}")
     for name, value in (("mu1", mu1), ("mu2", mu2), ("sigma1", sigma1), ("sigma2", sigma2)):
         valid_finite(value, name)
     diff = mu1 - mu2
-    return float(
-        diff @ diff + np.trace(sigma1) + np.trace(sigma2) - 2.0 * _trace_sqrt_product(sigma1, sigma2)
-    )
+    return float(diff @ diff + np.trace(sigma1) + np.trace(sigma2) - 2.0 * _trace_sqrt_product(sigma1, sigma2))
 
 
 def fid(pred, gt) -> float:
@@ -133,12 +129,8 @@ def fid(pred, gt) -> float:
     pred = valid_feature_matrix(pred, name="pred", min_rows=2)
     gt = valid_feature_matrix(gt, name="gt", min_rows=2)
     if pred.shape[1] != gt.shape[1]:
-        raise ParameterError(
-            f"pred and gt must have the same feature dimension, got {pred.shape[1]} and {gt.shape[1]}"
-        )
-    return frechet_distance(
-        pred.mean(axis=0), np.cov(pred, rowvar=False), gt.mean(axis=0), np.cov(gt, rowvar=False)
-    )
+        raise ParameterError(f"pred and gt must have the same feature dimension, got {pred.shape[1]} and {gt.shape[1]}")
+    return frechet_distance(pred.mean(axis=0), np.cov(pred, rowvar=False), gt.mean(axis=0), np.cov(gt, rowvar=False))
 
 
 def normalize_by(gt, pred, *, eps: float = 1e-10):
@@ -172,9 +164,7 @@ def normalize_by(gt, pred, *, eps: float = 1e-10):
     gt = valid_feature_matrix(gt, name="gt", min_rows=1)
     pred = valid_feature_matrix(pred, name="pred", min_rows=1)
     if pred.shape[1] != gt.shape[1]:
-        raise ParameterError(
-            f"pred and gt must have the same feature dimension, got {pred.shape[1]} and {gt.shape[1]}"
-        )
+        raise ParameterError(f"pred and gt must have the same feature dimension, got {pred.shape[1]} and {gt.shape[1]}")
     mean = gt.mean(axis=0)
     std = gt.std(axis=0)
     constant = std == 0.0
