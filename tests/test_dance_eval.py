@@ -263,3 +263,16 @@ def test_converted_aist_folder_end_to_end(tmp_path):
     assert set(result["summary"]) == {"fid_k", "fid_g", "div_k", "div_g", "bas", "pfc"}
     assert all(row["music"] == row["id"].split("_")[4] + ".wav" for row in result["per_sequence"])
     assert result["info"]["joints"] == 22 and result["info"]["kinetic_dim"] == 66
+
+
+def test_constant_bank_column_is_reported(tmp_path, clips):
+    gt, pred = tmp_path / "gt", tmp_path / "pred"
+    gt.mkdir()
+    pred.mkdir()
+    # A bank of two identical clips has zero spread in every feature.
+    for name in ("a", "b"):
+        np.save(gt / f"{name}.npy", clips["motion0"])
+    for name, joints in list(pred_clips(clips).items())[:2]:
+        np.save(pred / f"{name}.npy", joints)
+    result = evaluate_dance(pred, gt_dir=gt, metrics=["div_k"], fps=60)
+    assert "constant" in result["info"]["normalisation_warning"]

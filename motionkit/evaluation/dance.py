@@ -499,10 +499,17 @@ def evaluate_dance(
             raise ParameterError(
                 f"reference bank has {bank_k.shape[1] // 3}-joint kinetic features, predictions {num_joints} joints"
             )
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", RuntimeWarning)
-            gt_k, pred_k = normalize_by(bank_k, np.stack(kinetic))
-            gt_g, pred_g = normalize_by(bank_g, np.stack(geometric))
+        normalisation_warnings = []
+        normalised = {}
+        for kind, bank_feats, pred_feats in (("kinetic", bank_k, kinetic), ("geometric", bank_g, geometric)):
+            # A constant bank column blows the predictions up by 1e10; report it instead of hiding it.
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always", RuntimeWarning)
+                normalised[kind] = normalize_by(bank_feats, np.stack(pred_feats))
+            normalisation_warnings += [f"{kind}: {w.message}" for w in caught]
+        if normalisation_warnings:
+            info["normalisation_warning"] = "; ".join(normalisation_warnings)
+        (gt_k, pred_k), (gt_g, pred_g) = normalised["kinetic"], normalised["geometric"]
         values = {
             "fid_k": lambda: fid(pred_k, gt_k),
             "fid_g": lambda: fid(pred_g, gt_g),
