@@ -449,8 +449,11 @@ def evaluate_dance(
     predictions = {}
     joint_counts = set()
     for path in pred_files:
+        clip = _clip_id(path)
+        if clip in predictions:
+            raise ParameterError(f"two predictions are named {clip!r} in {pred_root} (names are cut at the first dot)")
         joints, info = load_prediction(path, fps=fps, kind=input_kind)
-        predictions[_clip_id(path)] = (joints, info)
+        predictions[clip] = (joints, info)
         joint_counts.add(info["joints"])
     num_joints = min(joint_counts)
     music_paths = {clip: _find_music(music_root, clip) for clip in predictions} if want_bas else {}
