@@ -66,7 +66,8 @@ def format_csv(result: dict) -> str:
     writer.writerow(["metric", "value"])
     for key, value in result.get("summary", {}).items():
         writer.writerow([key, _jsonable(value)])
-    return buffer.getvalue()
+    # Callers print with a trailing newline of their own.
+    return buffer.getvalue().rstrip("\n")
 
 
 def render(result: dict, fmt: str = "table") -> str:
