@@ -83,7 +83,7 @@ def convert() -> None:
     """
 
 
-@convert.command("aist++")
+@convert.command("aist++", short_help="AIST++ SMPL fits (60 FPS) -> HumanML3D layout (20 FPS).")
 @click.argument("aist_root", type=click.Path(exists=True, file_okay=False))
 @click.argument("out_dir", type=click.Path(file_okay=False))
 @click.option("--music-dir", type=click.Path(exists=True, file_okay=False),
@@ -92,7 +92,13 @@ def convert() -> None:
               help="Prefix of the split files under AIST_ROOT/splits/ (crossmodal or pose).")
 @_common_options
 def convert_aistpp(aist_root, out_dir, music_dir, split_set, jobs, overwrite, body_model, resample, no_audio, quiet):
-    """AIST++ motions/*.pkl (SMPL, 60 FPS) -> OUT_DIR (20 FPS), plus joints60/ for the dance metrics."""
+    """AIST++ motions/*.pkl (SMPL, 60 FPS) -> OUT_DIR (20 FPS).
+
+    Joints are SMPL forward kinematics with transl = smpl_trans / smpl_scaling
+    on the embedded SMPL MALE zero-shape skeleton (AIST++'s fitting model), so
+    no model file is needed. Also writes joints60/ (N, 24, 3) for the dance
+    metrics. Splits: splits/crossmodal_*.txt minus ignore_list.txt.
+    """
     from motionkit.convert.aistpp import aist_conversion
 
     try:
@@ -106,12 +112,20 @@ def convert_aistpp(aist_root, out_dir, music_dir, split_set, jobs, overwrite, bo
         raise click.ClickException(str(error)) from None
 
 
-@convert.command("beat")
+@convert.command("beat", short_help="BEAT2 SMPL-X fits (30 FPS) -> HumanML3D layout (20 FPS).")
 @click.argument("beat2_root", type=click.Path(exists=True, file_okay=False))
 @click.argument("out_dir", type=click.Path(file_okay=False))
 @_common_options
 def convert_beat(beat2_root, out_dir, jobs, overwrite, body_model, resample, no_audio, quiet):
-    """BEAT2 smplxflame_30/*.npz (SMPL-X, 30 FPS) + wave16k/ + textgrid/ -> OUT_DIR (20 FPS)."""
+    """BEAT2 smplxflame_30/*.npz (SMPL-X, 30 FPS) + wave16k/ + textgrid/ -> OUT_DIR (20 FPS).
+
+    BEAT2_ROOT is a language folder (beat_english_v2.0.0/) or a folder of
+    several. Texts are the TextGrid transcripts; splits come from
+    train_test_split.csv. Pass --body-model SMPLX_NEUTRAL_2020.npz for the
+    SMPL-X rest skeleton of each clip's betas (without it the embedded SMPL
+    MALE skeleton is used, which HumanML3D's retargeting makes a close
+    approximation).
+    """
     from motionkit.convert.beat2 import beat_conversion
 
     try:

@@ -179,6 +179,8 @@ def beat_conversion(root, out, *, audio: bool = True, body_model=None, resample:
         parts = seq_id.split("_")
         speaker = "_".join(parts[:2]) if len(parts) >= 2 else ""
         textgrid = _first_existing(base / "textgrid" / f"{seq_id}.TextGrid", path.with_suffix(".TextGrid"))
+        if textgrid is not None and textgrid.is_relative_to(root):
+            inputs[textgrid.relative_to(root).as_posix()] = sha256_file(textgrid)
         extra = {"textgrid": str(textgrid) if textgrid else str(base / "textgrid" / f"{seq_id}.TextGrid")}
         track = None
         if audio:
