@@ -49,7 +49,7 @@ def expected_rest_joints(model, betas):
     return model["J_regressor"] @ v_shaped
 
 
-def write_official_style_pkl(path, model):
+def write_official_style_pkl(path, model, protocol=2):
     """Pickle like the official SMPL files: chumpy ``Ch`` objects and a scipy.sparse regressor.
 
     chumpy is not installed (and never needed): a stand-in module named
@@ -78,15 +78,16 @@ def write_official_style_pkl(path, model):
         data["J_regressor"] = scipy.sparse.csc_matrix(model["J_regressor"])
         data["bs_style"] = "lbs"
         with open(path, "wb") as handle:
-            pickle.dump(data, handle, protocol=2)
+            pickle.dump(data, handle, protocol=protocol)
     finally:
         del sys.modules["chumpy"], sys.modules["chumpy.ch"]
 
 
-def test_official_style_pkl_loads_without_chumpy(tmp_path, rng):
+@pytest.mark.parametrize("protocol", [0, 2])
+def test_official_style_pkl_loads_without_chumpy(tmp_path, rng, protocol):
     model = synthetic_model(rng)
     path = tmp_path / "SMPL_MALE.pkl"
-    write_official_style_pkl(path, model)
+    write_official_style_pkl(path, model, protocol=protocol)
     assert "chumpy" not in sys.modules
     body = load_body_model(path)
     assert body.model_type == "smpl" and body.num_joints == 24 and body.num_shape_coeffs == 10
