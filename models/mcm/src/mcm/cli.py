@@ -1,0 +1,151 @@
+"""The ``mcm`` console script: ``mcm train`` and ``mcm sample``."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import click
+
+from motionkit import MotionkitError
+
+
+def _echo(message: str) -> None:
+    click.echo(message, err=True)
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(package_name="mcm", prog_name="mcm")
+def cli() -> None:
+    """MCM text-to-motion and audio-controlled motion on motionkit's converted folders."""
+
+
+@cli.command("train")
+@click.option("--data", "data_dir", required=True, type=click.Path(exists=True, file_okay=False), help="Converted folder (motionkit convert / motionkit demo).")
+@click.option("--stage", type=click.Choice(["text", "control"]), required=True, help="text: main branch; control: audio branch on a text checkpoint.")
+@click.option("--config", "config_name", default="tiny", show_default=True, help="Preset (tiny, paper) or a .json file.")
+@click.option("--init", "init_checkpoint", type=click.Path(exists=True, dir_okay=False), help="Text-stage checkpoint the control stage starts from.")
+@click.option("--out", "out_path", type=click.Path(dir_okay=False), help="Checkpoint to write [default: mcm_<stage>.pt].")
+@click.option("--steps", type=int, help="Optimiser steps [default: the config's].")
+@click.option("--batch-size", type=int, help="Batch size [default: the config's].")
+@click.option("--text-encoder", type=click.Choice(["minilm", "clip", "hashing"]), help="Override the config's text encoder (text stage).")
+@click.option("--clip-weights", help="open-clip weights (file or cached tag) for --text-encoder clip.")
+@click.option("--device", default="cpu", show_default=True)
+@click.option("--seed", type=int, help="Seed [default: the config's].")
+@click.option("--allow-missing-text", is_flag=True, help="Clips without texts/{id}.txt get an empty caption.")
+def train_command(data_dir, stage, config_name, init_checkpoint, out_path, steps, batch_size, text_encoder, clip_weights, device, seed, allow_missing_text):
+    """Train one stage and write a checkpoint."""
+    from .config import load_config
+    from .text import get_text_encoder
+    from .train import train
+
+    try:
+        config = load_config(config_name)
+    except ValueError as error:
+        raise click.ClickException(str(error)) from None
+    if text_encoder:
+        config = config.replace(text_encoder=text_encoder)
+    if batch_size:
+        config = config.replace(batch_size_text=batch_size, batch_size_control=batch_size)
+    if stage == "control" and not init_checkpoint:
+        raise click.ClickException("--stage control needs --init <text-stage checkpoint>")
+    encoder = None
+    if stage == "text" and config.text_encoder == "clip":
+        encoder = get_text_encoder("clip", pretrained=clip_weights, device=device)
+    out_path = Path(out_path or f"mcm_{stage}.pt")
+    try:
+        result = train(
+            data_dir,
+            stage=stage,
+            out=out_path,
+            config=config,
+            init_checkpoint=init_checkpoint,
+            steps=steps,
+            text_encoder=encoder,
+            device=device,
+            seed=seed,
+            log=_echo,
+            allow_missing_text=allow_missing_text,
+        )
+    except (ValueError, ImportError, FileNotFoundError) as error:
+        raise click.ClickException(str(error)) from None
+    first, last = result.losses[0], sum(result.losses[-10:]) / len(result.losses[-10:])
+    _echo(f"wrote {result.checkpoint} ({len(result.losses)} steps, loss {first:.4f} -> {last:.4f})")
+
+
+@cli.command("sample")
+@click.option("--checkpoint", required=True, type=click.Path(exists=True, dir_okay=False))
+@click.option("--text", "texts", multiple=True, required=True, help="Caption; repeat for several.")
+@click.option("--audio", type=click.Path(exists=True, dir_okay=False), help="Audio: FILE.wav (motionkit's 35-d recipe) or FEATS.npy (T, A) rows at 20 FPS.")
+@click.option("--frames", type=int, help="Frames at 20 FPS [default: the audio's length or the config's max].")
+@click.option("--num-samples", default=1, show_default=True, help="Motions per caption.")
+@click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False))
+@click.option("--sampler", type=click.Choice(["ddpm", "ddim"]), help="[default: the config's]")
+@click.option("--steps", type=int, help="DDIM steps [default: the config's].")
+@click.option("--guidance-text", type=float, help="Classifier-free guidance on text (1 = off).")
+@click.option("--guidance-audio", type=float, help="Classifier-free guidance on audio (1 = off).")
+@click.option("--seed", default=0, show_default=True)
+@click.option("--device", default="cpu", show_default=True)
+@click.option("--clip-weights", help="open-clip weights for a checkpoint trained with CLIP.")
+def sample_command(checkpoint, texts, audio, frames, num_samples, out_dir, sampler, steps, guidance_text, guidance_audio, seed, device, clip_weights):
+    """Sample motions; writes OUT/sample_000.npy ... (T, 263) raw features and OUT/samples.json."""
+    import numpy as np
+    from motionkit.io import save_json, save_npy
+
+    from .checkpoint import load_checkpoint
+    from .sample import generate, load_audio_rows
+
+    options = {"pretrained": clip_weights} if clip_weights else {}
+    try:
+        loaded = load_checkpoint(checkpoint, device=device, **options)
+        audio_rows = load_audio_rows(audio) if audio else None
+        if frames is None:
+            frames = loaded.config.max_frames
+            if audio_rows is not None:
+                frames = min(frames, audio_rows.shape[0])
+        captions = [text for text in texts for _ in range(num_samples)]
+        motions = generate(
+            loaded, captions, frames=frames, audio_rows=audio_rows, sampler=sampler, steps=steps,
+            guidance_text=guidance_text, guidance_audio=guidance_audio, seed=seed, device=device,
+        )
+    except (ValueError, ImportError, FileNotFoundError) as error:
+        raise click.ClickException(str(error)) from None
+    if not np.all(np.isfinite(motions)):
+        raise click.ClickException("sampling produced non-finite values")
+    out_dir = Path(out_dir)
+    records = []
+    for index, (caption, motion) in enumerate(zip(captions, motions)):
+        name = f"sample_{index:03d}"
+        save_npy(out_dir / f"{name}.npy", motion)
+        records.append({"id": name, "file": f"{name}.npy", "caption": caption, "frames": int(motion.shape[0])})
+    save_json(
+        out_dir / "samples.json",
+        {
+            "checkpoint": str(checkpoint),
+            "audio": None if audio is None else str(audio),
+            "seed": seed,
+            "fps": 20,
+            "representation": "hml263 (raw, de-normalised with the training folder's Mean/Std)",
+            "samples": records,
+        },
+    )
+    _echo(f"wrote {len(records)} motions of {frames} frames to {out_dir}")
+
+
+def main(argv=None) -> None:
+    """Console-script entry point: library errors become one-line messages."""
+    try:
+        cli.main(args=argv, prog_name="mcm", standalone_mode=False)
+    except click.exceptions.Abort:
+        click.echo("Aborted.", err=True)
+        sys.exit(1)
+    except click.ClickException as error:
+        error.show()
+        sys.exit(error.exit_code)
+    except MotionkitError as error:
+        click.echo(f"Error: {error}", err=True)
+        sys.exit(1)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()

@@ -1,0 +1,165 @@
+"""Sampling with optional classifier-free guidance on text and on audio.
+
+Guided x0 prediction (x0 space, as MDM does)::
+
+    x0 = x0(null) + s_text (x0(text) - x0(null)) + s_audio (x0(text, audio) - x0(text))
+
+``x0(text)`` is the main branch alone (the audio-free model the control stage
+started from), ``x0(null)`` uses the learned null caption.  ``s = 1`` switches a
+term off (one network evaluation fewer).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from .checkpoint import LoadedModel
+from .model import MCM, TextMemory
+
+
+def guided_model_fn(
+    model: MCM,
+    text: TextMemory,
+    *,
+    valid: torch.Tensor,
+    null_text: TextMemory | None = None,
+    audio: torch.Tensor | None = None,
+    guidance_text: float = 1.0,
+    guidance_audio: float = 1.0,
+):
+    """``model_fn(x_t, t) -> x0`` with the guidance formula of the module docstring."""
+    if guidance_text != 1.0 and null_text is None:
+        raise ValueError("text guidance needs the null-caption memory")
+
+    def model_fn(x_t, t):
+        full = model(x_t, t, text, valid=valid, audio=audio)
+        guided = full
+        text_only = None
+        if audio is not None and guidance_audio != 1.0:
+            text_only = model(x_t, t, text, valid=valid)
+            guided = text_only + guidance_audio * (full - text_only)
+        if guidance_text != 1.0:
+            if text_only is None:
+                text_only = full if audio is None else model(x_t, t, text, valid=valid)
+            unconditional = model(x_t, t, null_text, valid=valid)
+            guided = guided + (guidance_text - 1.0) * (text_only - unconditional)
+        return guided
+
+    return model_fn
+
+
+def _normalized_audio(loaded: LoadedModel, audio_rows: np.ndarray, frames: int) -> torch.Tensor:
+    meta = loaded.meta
+    if loaded.model.audio_dim is None:
+        raise ValueError("this checkpoint has no control branch (text stage): it cannot take audio")
+    rows = np.asarray(audio_rows, dtype=np.float32)
+    if rows.ndim != 2 or rows.shape[1] != loaded.model.audio_dim:
+        raise ValueError(f"audio rows must have shape (T, {loaded.model.audio_dim}), got {rows.shape}")
+    if rows.shape[0] < frames:
+        raise ValueError(f"{frames} frames asked but the audio has only {rows.shape[0]} rows (20 per second)")
+    rows = rows[:frames]
+    if meta.get("audio_mean") is not None:
+        rows = (rows - meta["audio_mean"].numpy()) / meta["audio_std"].numpy()
+    return torch.from_numpy(rows.astype(np.float32))
+
+
+@torch.no_grad()
+def generate(
+    loaded: LoadedModel,
+    captions: list[str],
+    *,
+    frames: int,
+    audio_rows: np.ndarray | None = None,
+    sampler: str | None = None,
+    steps: int | None = None,
+    eta: float = 0.0,
+    guidance_text: float | None = None,
+    guidance_audio: float | None = None,
+    seed: int = 0,
+    device: str = "cpu",
+    normalized: bool = False,
+) -> np.ndarray:
+    """Sample one motion per caption.
+
+    Parameters
+    ----------
+    loaded : LoadedModel
+        From :func:`mcm.load_checkpoint`.
+    captions : list of str
+    frames : int
+        Frames per motion (20 FPS), at most ``config.max_frames``.
+    audio_rows : (T, A) array, optional
+        Raw audio-feature rows (the converter's recipe, one per frame),
+        shared by every caption; needs a control checkpoint.
+    sampler : {"ddpm", "ddim"}, optional
+        Default: the config's.
+    steps : int, optional
+        DDIM steps (default: the config's); DDPM always runs every step.
+    eta : float
+        DDIM noise (0: deterministic given the seed).
+    guidance_text, guidance_audio : float, optional
+        Classifier-free guidance scales (default: the config's; 1 = off).
+    seed : int
+        Seeds the initial and per-step noise.
+    normalized : bool
+        Return the model's normalised space instead of raw features.
+
+    Returns
+    -------
+    np.ndarray, shape (len(captions), frames, 263), float32
+        De-normalised with the checkpoint's (the folder's) Mean/Std, ready
+        for ``motionkit eval`` and :func:`motionkit.features.hml263_to_joints`.
+    """
+    model, diffusion, config = loaded.model.to(device).eval(), loaded.diffusion, loaded.config
+    if not 1 <= frames <= config.max_frames:
+        raise ValueError(f"frames must be in [1, {config.max_frames}], got {frames}")
+    captions = [str(c) for c in captions]
+    batch = len(captions)
+    sampler = sampler or config.sampler
+    steps = steps or config.ddim_steps
+    guidance_text = config.guidance_text if guidance_text is None else float(guidance_text)
+    guidance_audio = config.guidance_audio if guidance_audio is None else float(guidance_audio)
+
+    text = model.encode_text(loaded.text_encoder(captions).to(device))
+    null_text = None
+    if guidance_text != 1.0:
+        null_text = model.encode_text(
+            loaded.text_encoder(captions).to(device), keep=torch.zeros(batch, dtype=torch.bool, device=device)
+        )
+    audio = None
+    if audio_rows is not None:
+        audio = _normalized_audio(loaded, audio_rows, frames).to(device)[None].expand(batch, -1, -1)
+    valid = torch.ones(batch, frames, dtype=torch.bool, device=device)
+    model_fn = guided_model_fn(
+        model, text, valid=valid, null_text=null_text, audio=audio,
+        guidance_text=guidance_text, guidance_audio=guidance_audio,
+    )
+    generator = torch.Generator(device=device).manual_seed(int(seed))
+    shape = (batch, frames, config.nfeats)
+    if sampler == "ddpm":
+        motion = diffusion.ddpm_sample(model_fn, shape, generator=generator, device=device)
+    elif sampler == "ddim":
+        motion = diffusion.ddim_sample(
+            model_fn, shape, num_inference_steps=steps, eta=eta, generator=generator, device=device
+        )
+    else:
+        raise ValueError(f"sampler must be 'ddpm' or 'ddim', got {sampler!r}")
+    motion = motion.float().cpu().numpy()
+    if normalized:
+        return motion
+    mean = loaded.meta["mean"].numpy()
+    std = loaded.meta["std"].numpy()
+    return (motion * std + mean).astype(np.float32)
+
+
+def load_audio_rows(path, *, fps: float = 20.0) -> np.ndarray:
+    """Audio rows for sampling: a ``(T, A)`` ``.npy`` as is, or a ``.wav`` through motionkit's recipe."""
+    path = Path(path)
+    if path.suffix.lower() == ".npy":
+        return np.load(path, allow_pickle=False).astype(np.float32)
+    from motionkit.convert.audio import audio_features
+
+    return audio_features(path, fps=fps).astype(np.float32)
