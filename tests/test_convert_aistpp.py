@@ -301,6 +301,8 @@ def test_refuses_foreign_output_folders_and_input_folders(corpus, tmp_path):
     with pytest.raises(OutputFolderError, match="inside the input folder"):
         run_conversion(aist_conversion(root, root / "out"), jobs=1)
     assert not (root / "out").exists()
+    with pytest.raises(OutputFolderError, match="inside the output folder"):
+        run_conversion(aist_conversion(root, root.parent), jobs=1)
 
 
 def test_no_music_folder_is_one_clear_error(tmp_path):

@@ -181,6 +181,8 @@ def prepare_output(out: Path, source: str, input_folders) -> None:
         folder = Path(folder).resolve()
         if _is_within(out, folder):
             raise OutputFolderError(f"the output folder {out} is inside the input folder {folder}; choose another")
+        if _is_within(folder, out):
+            raise OutputFolderError(f"the input folder {folder} is inside the output folder {out}; choose another")
     if out.exists() and not out.is_dir():
         raise OutputFolderError(f"the output path {out} exists and is not a folder")
     marker = out / STATE_DIR / _MARKER
