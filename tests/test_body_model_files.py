@@ -193,3 +193,43 @@ def test_fk_matches_smplx_on_a_synthetic_smpl_model(tmp_path, rng):
     ours = smpl_joints(poses, translation=transl, rest_joints=rest)
     # smplx runs in float32.
     np.testing.assert_allclose(ours, expected, atol=2e-5)
+
+
+@pytest.mark.smplx
+def test_smplx_body_joints_match_smplx_on_a_synthetic_smplx_model(tmp_path, rng):
+    smplx = pytest.importorskip("smplx")
+    torch = pytest.importorskip("torch")
+    from motionkit.body import smplx_body_joints
+
+    # smplx picks extra keypoints from fixed SMPL-X vertex ids: 10475 vertices.
+    vertices, joints, betas_count = 10475, 55, 10
+    model = synthetic_model(rng, num_joints=55, num_betas=2 * betas_count, num_vertices=vertices)
+    model["posedirs"] = np.zeros((vertices, 3, 9 * (joints - 1)))  # pose blend shapes move no joint
+    model.update(
+        hands_componentsl=np.eye(45), hands_componentsr=np.eye(45),
+        hands_meanl=np.zeros(45), hands_meanr=np.zeros(45),
+        lmk_faces_idx=np.arange(51), lmk_bary_coords=np.full((51, 3), 1 / 3),
+        f=rng.integers(0, vertices, (200, 3)).astype(np.int64),
+    )
+    path = tmp_path / "SMPLX_NEUTRAL.npz"
+    np.savez_compressed(path, **model)
+    num_frames = 5
+    poses = rng.normal(0, 0.4, (num_frames, 165))
+    transl = rng.normal(0, 1, (num_frames, 3))
+    betas = rng.normal(0, 1, betas_count)
+    body_model = smplx.SMPLX(model_path=str(path), num_betas=betas_count, num_expression_coeffs=betas_count,
+                             use_pca=False, batch_size=num_frames, flat_hand_mean=True)
+    as_tensor = lambda array: torch.tensor(np.asarray(array), dtype=torch.float32)  # noqa: E731
+    with torch.no_grad():
+        output = body_model(
+            betas=as_tensor(np.tile(betas, (num_frames, 1))),
+            expression=as_tensor(np.zeros((num_frames, betas_count))),
+            global_orient=as_tensor(poses[:, :3]), body_pose=as_tensor(poses[:, 3:66]),
+            jaw_pose=as_tensor(poses[:, 66:69]), leye_pose=as_tensor(poses[:, 69:72]),
+            reye_pose=as_tensor(poses[:, 72:75]), left_hand_pose=as_tensor(poses[:, 75:120]),
+            right_hand_pose=as_tensor(poses[:, 120:165]), transl=as_tensor(transl),
+        )
+    expected = output.joints[:, :22].double().numpy()
+    rest = load_body_model(path).rest_joints(betas)
+    ours = smplx_body_joints(poses, rest_joints=rest, translation=transl)
+    np.testing.assert_allclose(ours, expected, atol=2e-5)
