@@ -102,6 +102,8 @@ def main(argv=None) -> int:
           f"index/stats/manifest {wall - sum(stages.values()):.1f} s); "
           f"{counts['ok']} ok, {counts['failed']} failed, {counts['ignored']} ignored")
     print(f"throughput: {counts['ok'] / wall:.1f} sequences/s, {frames / wall / 1e3:.1f} k frames (60 FPS)/s")
+    print("reference for scale: HumanML3D motion_representation ~24 files/s for the 263-dim features alone "
+          "(its log in EricGuo5513/HumanML3D#122; not measured here)")
     started = time.perf_counter()
     rerun = run_conversion(aist_conversion(corpus, out), jobs=args.jobs)
     print(f"rerun (everything resumed: {rerun['resumed']}): {time.perf_counter() - started:.1f} s")
