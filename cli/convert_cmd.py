@@ -69,8 +69,14 @@ def _run(conversion, *, jobs, overwrite, quiet, source) -> None:
     conversion.warnings = []
     summary = run_conversion(conversion, jobs=jobs, overwrite=overwrite, progress=_progress_factory(not quiet))
     report_summary(summary, source=source)
+    fail_on_errors(summary)
+
+
+def fail_on_errors(summary: dict) -> None:
+    """Exit with status 1 (and say why) when any sequence failed."""
     if summary["errors"]:
-        raise click.exceptions.Exit(1)
+        errors_csv = os.path.join(summary["out"], "errors.csv")
+        raise click.ClickException(f"{len(summary['errors'])} sequence(s) failed; see {errors_csv}")
 
 
 @click.group("convert")

@@ -27,7 +27,7 @@ def demo(workdir, sequences, seed, jobs) -> None:
     from motionkit.convert.demo import make_aist_corpus
     from motionkit.convert.runner import run_conversion
 
-    from .convert_cmd import report_summary
+    from .convert_cmd import fail_on_errors, report_summary
 
     base = Path(workdir) if workdir else Path(tempfile.mkdtemp(prefix="motionkit-demo-"))
     corpus = base / "aist"
@@ -57,5 +57,4 @@ def demo(workdir, sequences, seed, jobs) -> None:
         )
     click.echo(f"\noutput: {out}  (new_joint_vecs/, new_joints/, joints60/, texts/, audio_features/, "
                "Mean.npy, Std.npy, splits, index.csv, manifest.json)")
-    if summary["errors"]:
-        raise click.exceptions.Exit(1)
+    fail_on_errors(summary)

@@ -314,3 +314,14 @@ def test_no_music_folder_is_one_clear_error(tmp_path):
     assert result.exit_code == 0, result.output
     assert not (tmp_path / "out" / "audio_features").exists()
     assert len((tmp_path / "out" / "all.txt").read_text().split()) == 2
+
+
+def test_console_entry_point_exits_non_zero_when_anything_failed(corpus, converted, capsys):
+    from motionkit_cli.main import main
+
+    root, _, _ = corpus
+    out, _ = converted
+    with pytest.raises(SystemExit) as exit_info:
+        main(["convert", "aist++", str(root), str(out), "--jobs", "1", "--quiet"])
+    assert exit_info.value.code == 1
+    assert "sequence(s) failed" in capsys.readouterr().err
