@@ -101,13 +101,22 @@ def test_official_style_pkl_loads_without_chumpy(tmp_path, rng, protocol):
 
 
 def test_npz_model_file_smplx_layout(tmp_path, rng):
-    model = synthetic_model(rng, num_joints=55, num_betas=20)
+    # SMPL-X 2020 files: 300 shape then 100 expression directions.
+    model = synthetic_model(rng, num_joints=55, num_betas=400)
     path = tmp_path / "SMPLX_NEUTRAL_2020.npz"
     np.savez(path, **model)
     body = load_body_model(path)
-    assert body.model_type == "smplx" and body.num_joints == 55
-    betas = rng.normal(0, 1, 16)
+    assert body.model_type == "smplx" and body.num_joints == 55 and body.num_shape_coeffs == 300
+    betas = rng.normal(0, 1, 300)
     np.testing.assert_allclose(body.rest_joints(betas), expected_rest_joints(model, betas), atol=1e-12)
+    # Older files (10 shape + 10 expression): 300 non-zero betas are refused, not mixed with expressions.
+    old = synthetic_model(rng, num_joints=55, num_betas=20)
+    np.savez(tmp_path / "SMPLX_NEUTRAL.npz", **old)
+    body = load_body_model(tmp_path / "SMPLX_NEUTRAL.npz")
+    assert body.num_shape_coeffs == 10
+    with pytest.raises(ValueError, match="only 10 shape directions"):
+        body.rest_joints(betas)
+    np.testing.assert_allclose(body.rest_joints(betas[:10]), expected_rest_joints(old, betas[:10]), atol=1e-12)
 
 
 def test_npz_with_object_arrays_is_read_by_the_restricted_unpickler(tmp_path, rng):

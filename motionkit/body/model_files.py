@@ -37,7 +37,9 @@ class BodyModel:
     template_joints : np.ndarray, shape (J, 3)
         ``J_regressor @ v_template`` (rest joints at zero shape), metres.
     joint_shapedirs : np.ndarray, shape (J, 3, K)
-        ``J_regressor @ shapedirs``: how each shape coefficient moves each joint.
+        ``J_regressor @ shapedirs`` for the K *shape* directions (SMPL-X
+        expression directions are left out, as in smplx): how each shape
+        coefficient moves each joint.
     path : str
         The file it came from.
     sha256 : str
@@ -81,7 +83,8 @@ class BodyModel:
             # smplx too; say so instead of guessing.
             if np.any(betas[self.num_shape_coeffs :] != 0):
                 raise ParameterError(
-                    f"betas has {len(betas)} coefficients but the model has only {self.num_shape_coeffs}"
+                    f"betas has {len(betas)} non-zero coefficients but the {self.model_type} model {self.path} "
+                    f"has only {self.num_shape_coeffs} shape directions (BEAT2 needs SMPLX_NEUTRAL_2020 with 300)"
                 )
             betas = betas[: self.num_shape_coeffs]
         if not np.all(np.isfinite(betas)):
@@ -181,12 +184,23 @@ def load_body_model(path) -> BodyModel:
     if j_regressor.ndim != 2 or j_regressor.shape[1] != num_vertices:
         raise MotionkitError(f"body model {path}: J_regressor has shape {j_regressor.shape}, expected (J, {num_vertices})")
     num_joints = j_regressor.shape[0]
+    model_type = _MODEL_TYPE_BY_JOINTS.get(num_joints, f"{num_joints}-joint")
     parents = kintree[0, :num_joints].copy()
     parents[0] = -1  # stored as uint32 max in the official files
     template_joints = j_regressor @ v_template
-    joint_shapedirs = np.einsum("jv,vck->jck", j_regressor, shapedirs)
+    # Keep the shape directions only: SMPL-X files append the expression
+    # directions (smplx: 300 shape + 100 expression when there are >= 400
+    # columns, else 10 + 10); SMPL-H has 16 shape directions.
+    num_coeffs = shapedirs.shape[2]
+    if model_type == "smplx":
+        num_shape = 300 if num_coeffs >= 400 else min(num_coeffs, 10)
+    elif model_type == "smplh":
+        num_shape = min(num_coeffs, 16)
+    else:
+        num_shape = num_coeffs
+    joint_shapedirs = np.einsum("jv,vck->jck", j_regressor, shapedirs[:, :, :num_shape])
     return BodyModel(
-        model_type=_MODEL_TYPE_BY_JOINTS.get(num_joints, f"{num_joints}-joint"),
+        model_type=model_type,
         parents=parents,
         template_joints=template_joints,
         joint_shapedirs=joint_shapedirs,
