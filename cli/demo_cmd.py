@@ -5,7 +5,9 @@ Runs on a fresh machine with no model files and no network.
 
 from __future__ import annotations
 
+import json
 import os
+import shutil
 import tempfile
 from pathlib import Path
 
@@ -34,8 +36,17 @@ def demo(workdir, sequences, seed, jobs) -> None:
     out = base / "out"
     rng = np.random.default_rng(seed)
     durations = [float(d) for d in rng.uniform(8.0, 12.0, sequences).round(1)]
-    if not (corpus / "motions").is_dir():
+    stamp = {"sequences": sequences, "seed": seed}
+    stamp_path = base / "demo.json"
+    if stamp_path.is_file():
+        if json.loads(stamp_path.read_text(encoding="utf-8")) != stamp:
+            shutil.rmtree(corpus, ignore_errors=True)  # written by an earlier demo run (its stamp says so)
+            stamp_path.unlink()
+    elif corpus.exists() and any(corpus.iterdir()):
+        raise click.ClickException(f"{corpus} exists and was not written by motionkit demo; choose another --workdir")
+    if not stamp_path.is_file():
         make_aist_corpus(corpus, durations=durations, seed=seed)
+        stamp_path.write_text(json.dumps(stamp), encoding="utf-8")
     click.echo(f"synthetic AIST++ corpus: {corpus} ({sequences} dances, click-track music)", err=True)
     jobs = jobs or max(1, min(4, os.cpu_count() or 1))
     summary = run_conversion(aist_conversion(corpus, out), jobs=jobs)
