@@ -64,6 +64,18 @@ def music_bpm(music_id: str) -> float | None:
     return float(110 + 5 * digit) if match.group(1) == "HO" else float(80 + 10 * digit)
 
 
+#: Audio file types looked for, in order, as ``MUSIC_DIR/{music_id}.{ext}``.
+MUSIC_EXTENSIONS = ("wav", "mp3", "flac", "ogg", "m4a")
+
+
+def _music_file(music_dir: Path, music_id: str) -> Path:
+    for extension in MUSIC_EXTENSIONS:
+        candidate = music_dir / f"{music_id}.{extension}"
+        if candidate.is_file():
+            return candidate
+    return music_dir / f"{music_id}.wav"  # reported as missing
+
+
 def _read_list(path: Path) -> list:
     if not path.is_file():
         return []
@@ -219,8 +231,8 @@ def aist_conversion(
             if audio:
                 track = fields["music_id"]
                 if track not in tracks:
-                    wav = music_path / f"{track}.wav"
-                    tracks[track] = Track(key=track, path=str(wav), input_name=f"music/{track}.wav",
+                    audio_file = _music_file(music_path, track)
+                    tracks[track] = Track(key=track, path=str(audio_file), input_name=f"music/{audio_file.name}",
                                           start_bpm=info["bpm"])
         sequences.append(
             Sequence(
