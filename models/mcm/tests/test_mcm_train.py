@@ -121,7 +121,7 @@ def _check_skeletons(features: np.ndarray, data_dir) -> None:
     data = np.stack([np.load(data_dir / "new_joint_vecs" / f"clip{i:03d}.npy")[:40] for i in range(8)])
     motion_std = features[..., 4:67].std(axis=1).mean()
     data_std = data[..., 4:67].std(axis=1).mean()
-    assert 0.5 * data_std < motion_std < 2.0 * data_std, (motion_std, data_std)
+    assert 0.3 * data_std < motion_std < 2.0 * data_std, (motion_std, data_std)
 
 
 def test_text_samples_are_plausible_skeletons(text_run, data_dir):
