@@ -546,6 +546,10 @@ def run_conversion(conversion: Conversion, *, jobs: int = 1, overwrite: bool = F
     """
     started = time.perf_counter()
     progress = progress or _NoProgress
+    # Imported here, before any worker is forked, so that workers inherit them.
+    from .. import features  # noqa: F401
+    from . import audio  # noqa: F401
+
     out = Path(conversion.out).resolve()
     prepare_output(out, conversion.source, conversion.input_folders)
     options = dict(conversion.options)
