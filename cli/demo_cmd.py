@@ -20,7 +20,8 @@ import click
 @click.option("--sequences", "-n", type=click.IntRange(2, 200), default=8, show_default=True,
               help="Number of synthetic dances.")
 @click.option("--seed", type=int, default=0, show_default=True, help="Seed of the dances and durations.")
-@click.option("--jobs", "-j", type=click.IntRange(min=1), default=None, help="Worker processes (default: CPU cores, at most 4).")
+@click.option("--jobs", "-j", type=click.IntRange(min=1), default=None,
+              help="Worker processes (default: CPU cores, at most 4).")
 def demo(workdir, sequences, seed, jobs) -> None:
     """Make a few seeded SMPL dances with click-track music, convert them, summarise."""
     import numpy as np

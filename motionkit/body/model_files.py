@@ -182,7 +182,9 @@ def load_body_model(path) -> BodyModel:
     if shapedirs.ndim == 2:
         shapedirs = shapedirs[:, :, None]
     if j_regressor.ndim != 2 or j_regressor.shape[1] != num_vertices:
-        raise MotionkitError(f"body model {path}: J_regressor has shape {j_regressor.shape}, expected (J, {num_vertices})")
+        raise MotionkitError(
+            f"body model {path}: J_regressor has shape {j_regressor.shape}, expected (J, {num_vertices})"
+        )
     num_joints = j_regressor.shape[0]
     model_type = _MODEL_TYPE_BY_JOINTS.get(num_joints, f"{num_joints}-joint")
     parents = kintree[0, :num_joints].copy()

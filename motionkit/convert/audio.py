@@ -97,7 +97,9 @@ def audio_features(path, *, fps: float = 20.0, start_bpm: float | None = None) -
     return rows.astype(np.float32)
 
 
-def rows_for_motion(track_rows: np.ndarray, n_frames: int, *, fps: float = 20.0, max_pad_seconds: float = 1.0) -> np.ndarray:
+def rows_for_motion(
+    track_rows: np.ndarray, n_frames: int, *, fps: float = 20.0, max_pad_seconds: float = 1.0
+) -> np.ndarray:
     """The first ``n_frames`` rows of a track's features, for one motion clip.
 
     A track a few rows short of the motion (rounding of lengths) is padded by
