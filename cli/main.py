@@ -37,7 +37,8 @@ _register()
 def main(argv=None) -> None:
     """Console-script entry point: library errors become one-line messages."""
     try:
-        cli.main(args=argv, prog_name="motionkit", standalone_mode=False)
+        # Outside standalone mode click returns the code of click.exceptions.Exit.
+        status = cli.main(args=argv, prog_name="motionkit", standalone_mode=False)
     except click.exceptions.Abort:
         click.echo("Aborted.", err=True)
         sys.exit(1)
@@ -47,8 +48,8 @@ def main(argv=None) -> None:
     except MotionkitError as error:
         click.echo(f"Error: {error}", err=True)
         sys.exit(1)
-    except SystemExit:
-        raise
+    if isinstance(status, int) and status != 0:
+        sys.exit(status)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -69,3 +69,12 @@ def test_bad_files_are_reported_and_the_rest_converts(tmp_path, joints_dir):
 def test_refuses_to_write_into_the_input_folder(joints_dir):
     result = CliRunner().invoke(cli, ["features", "to-hml263", str(joints_dir), str(joints_dir)])
     assert result.exit_code != 0 and "must differ" in result.output
+
+
+def test_console_entry_point_exits_non_zero_on_failures(tmp_path, joints_dir):
+    from motionkit_cli.main import main
+
+    np.save(joints_dir / "flat.npy", np.zeros((3, 4)))
+    with pytest.raises(SystemExit) as excinfo:
+        main(["features", "to-hml263", str(joints_dir), str(tmp_path / "v"), "-j", "1"])
+    assert excinfo.value.code == 1
