@@ -305,3 +305,27 @@ def test_real_humanml3d_clip(humanml3d_dir, tmp_path):
     expected_std[259:] /= 25.0
     np.testing.assert_allclose(item["motion"][:170], (raw - mean) / expected_std, rtol=1e-5, atol=1e-5)
     np.testing.assert_allclose(denormalize(item["motion"][:170], windows.mean, windows.std), raw, atol=1e-5)
+
+
+def test_reader_on_motionkit_demo_output(tmp_path):
+    # The converter's own output (motionkit demo: synthetic AIST++ dances with click-track music).
+    click_testing = pytest.importorskip("click.testing")
+    from motionkit_cli.main import cli
+
+    result = click_testing.CliRunner().invoke(cli, ["demo", "--workdir", str(tmp_path), "-n", "4", "-j", "1"])
+    if result.exit_code != 0 and "not implemented" in result.output:
+        pytest.skip("motionkit demo is not available yet")
+    assert result.exit_code == 0, result.output
+    root = tmp_path / "out"
+    folder = ConvertedFolder(root)
+    assert folder.fps == 20.0 and folder.has_audio and folder.has_texts
+    windows = MotionWindows(folder, split="all", max_frames=196)
+    assert windows.audio_dim == 35 and not windows.skipped
+    for clip_id, length in zip(windows.ids, windows.lengths):
+        assert folder.load_features(clip_id).shape[0] == length == folder.load_audio(clip_id).shape[0]
+    batch = windows.random_batch(4, np.random.default_rng(0))
+    assert np.all(np.isfinite(batch["motion"])) and all(batch["caption"])
+    np.testing.assert_array_equal(batch["mask"].sum(axis=1), batch["length"])
+    row = 0
+    raw = folder.load_features(batch["id"][row])[batch["start"][row] : batch["start"][row] + batch["length"][row]]
+    np.testing.assert_allclose(denormalize(batch["motion"][row, : batch["length"][row]], windows.mean, windows.std), raw, rtol=1e-5, atol=1e-5)

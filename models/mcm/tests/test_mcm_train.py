@@ -1,6 +1,6 @@
 """End to end on the CPU: text stage, control stage, sampling, checkpoints and the CLI.
 
-The data are a seeded synthetic converted folder (``mcm_synthetic``): walking
+The data are a seeded synthetic converted folder (:mod:`mcm.synthetic`): walking
 clips of the HumanML3D target skeleton whose gait phase is also in the audio
 rows.  Sizes and step counts are small so that the module runs in well under a
 minute on two cores.
@@ -23,7 +23,7 @@ import mcm
 from mcm.cli import cli
 from mcm.model import CONTROL_PREFIXES
 
-from mcm_synthetic import make_folder
+from mcm.synthetic import make_folder
 
 TEXT_STEPS = 200
 CONTROL_STEPS = 80

@@ -1,4 +1,4 @@
-"""Seeded synthetic converted folders for the MCM tests (HumanML3D layout, built here).
+"""Seeded synthetic converted folders (HumanML3D layout) for tests and smoke runs.
 
 Motions: forward kinematics of the HumanML3D target skeleton
 (``motionkit.skeleton.HML_TARGET_OFFSETS``) with scipy rotations, a walking
@@ -50,17 +50,22 @@ def gait_clip(n_frames: int, rng: np.random.Generator, *, stride_hz: float, ampl
     return _positions(rot, root, yaw, HML_TARGET_OFFSETS, T2M_PARENTS), phase
 
 
-def audio_rows(phase: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-    """Audio-like rows that carry the gait phase (the control signal)."""
-    rows = np.zeros((len(phase), AUDIO_DIM))
+def audio_rows(phase: np.ndarray, rng: np.random.Generator, *, audio_dim: int = AUDIO_DIM) -> np.ndarray:
+    """Audio-like rows that carry the gait phase (the control signal), shape (T, audio_dim >= 4)."""
+    rows = np.zeros((len(phase), audio_dim))
     rows[:, 0], rows[:, 1] = np.sin(phase), np.cos(phase)
     rows[:, 2], rows[:, 3] = np.sin(2 * phase), np.cos(2 * phase)
-    rows[:, 4:] = rng.normal(scale=0.1, size=(len(phase), AUDIO_DIM - 4))
+    rows[:, 4:] = rng.normal(scale=0.1, size=(len(phase), audio_dim - 4))
     return rows.astype(np.float32)
 
 
-def make_folder(root: Path, *, n_clips: int = 8, n_frames: int = 60, seed: int = 0) -> Path:
-    """Write a small converted folder with captions and aligned audio rows."""
+def make_folder(root: Path, *, n_clips: int = 8, n_frames: int = 60, seed: int = 0, audio_dim: int = AUDIO_DIM) -> Path:
+    """Write a small converted folder with captions and aligned audio rows.
+
+    Even clips walk slowly with small steps, odd clips fast with big steps; the
+    caption says which.  ``n_frames`` feature frames per clip (from
+    ``n_frames + 1`` joint frames), 20 FPS.
+    """
     from motionkit.features import joints_to_hml263, mean_std
 
     rng = np.random.default_rng(seed)
@@ -79,7 +84,7 @@ def make_folder(root: Path, *, n_clips: int = 8, n_frames: int = 60, seed: int =
         features_list.append(features)
         np.save(root / "new_joint_vecs" / f"{clip_id}.npy", features.astype(np.float32))
         np.save(root / "new_joints" / f"{clip_id}.npy", joints[: len(features)].astype(np.float32))
-        np.save(root / "audio_features" / f"{clip_id}.npy", audio_rows(phase[: len(features)], rng))
+        np.save(root / "audio_features" / f"{clip_id}.npy", audio_rows(phase[: len(features)], rng, audio_dim=audio_dim))
         text = "a person walks slowly" if slow else "a person walks fast with big steps"
         (root / "texts" / f"{clip_id}.txt").write_text(f"{text}#{' '.join(w + '/X' for w in text.split())}#0.0#0.0\n")
     mean, std = mean_std(features_list)
