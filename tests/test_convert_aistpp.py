@@ -17,7 +17,7 @@ from motionkit.convert.aistpp import aist_conversion, music_bpm, parse_sequence_
 from motionkit.convert.audio import audio_features
 from motionkit.convert.demo import make_aist_corpus, synthesize_dance
 from motionkit.convert.runner import OutputFolderError, run_conversion
-from motionkit.convert.texts import parse_caption_line
+from motionkit.data import parse_caption_line
 from motionkit.features import hml263_to_joints, joints_to_hml263, mean_std
 from motionkit_cli.main import cli
 
@@ -173,14 +173,14 @@ def test_texts_describe_genre_situation_and_tempo(corpus, converted):
         lines = (out / "texts" / f"{name}.txt").read_text().splitlines()
         assert len(lines) == 3
         parsed = [parse_caption_line(line) for line in lines]
-        assert all(p["start"] == 0.0 and p["end"] == 0.0 for p in parsed)
-        assert all(all("/" in token for token in p["tokens"]) for p in parsed)
+        assert all(p.whole_clip for p in parsed)
+        assert all(all("/" in token for token in p.tokens) for p in parsed)
         genre = {"gBR": "break", "gHO": "house"}[fields["genre"]]
         situation = {"sBM": "basic", "sFM": "advanced"}[fields["situation"]]
         bpm = music_bpm(fields["music_id"])
-        assert f"{situation} {genre} dance" in parsed[0]["caption"]
-        assert f"{bpm:g} bpm" in parsed[0]["caption"]
-        assert f"{bpm:g}/NUM" in parsed[0]["tokens"]
+        assert f"{situation} {genre} dance" in parsed[0].text
+        assert f"{bpm:g} bpm" in parsed[0].text
+        assert f"{bpm:g}/NUM" in parsed[0].tokens
 
 
 def test_audio_rows_one_per_feature_frame_from_the_right_track(corpus, converted):

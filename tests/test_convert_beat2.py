@@ -12,7 +12,7 @@ from motionkit.body import SMPL_MALE_REST_JOINTS, SMPL_PARENTS_24
 from motionkit.convert.beat2 import beat_conversion
 from motionkit.convert.demo import synthesize_dance, write_wav
 from motionkit.convert.runner import run_conversion
-from motionkit.convert.texts import parse_caption_line
+from motionkit.data import parse_caption_line
 from motionkit.exceptions import MotionkitError
 from motionkit.features import joints_to_hml263
 from motionkit_cli.main import cli
@@ -175,8 +175,8 @@ def test_texts_are_the_spoken_transcript(beat_root, tmp_path):
     for clip, (_, _, words) in CLIPS.items():
         (line,) = (out / "texts" / f"{clip}.txt").read_text().splitlines()
         parsed = parse_caption_line(line)
-        assert parsed["caption"] == 'a person says "' + " ".join(words) + '"'
-        assert parsed["tokens"][3:] == [f"{w.lower()}/OTHER" for w in words]
+        assert parsed.text == 'a person says "' + " ".join(words) + '"'
+        assert list(parsed.tokens[3:]) == [f"{w.lower()}/OTHER" for w in words]
 
 
 def test_body_model_gives_shape_aware_rest_joints(beat_root, smplx_model_file, tmp_path):

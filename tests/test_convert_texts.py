@@ -3,7 +3,8 @@
 import pytest
 
 from motionkit.convert.textgrid import TextGridError, parse_textgrid, read_textgrid, transcript
-from motionkit.convert.texts import aist_captions, caption_line, parse_caption_line, speech_captions
+from motionkit.convert.texts import aist_captions, caption_line, speech_captions
+from motionkit.data import Caption, parse_caption_line
 
 SHORT = '''File type = "ooTextFile"
 Object class = "TextGrid"
@@ -90,7 +91,7 @@ def test_caption_lines_have_the_humanml3d_shape():
     line = caption_line("a man walks.", [("a", None), ("man", "NOUN"), ("walks", "VERB")])
     assert line == "a man walks.#a/DET man/NOUN walks/VERB#0.0#0.0"
     parsed = parse_caption_line(line)
-    assert parsed == {"caption": "a man walks.", "tokens": ["a/DET", "man/NOUN", "walks/VERB"], "start": 0.0, "end": 0.0}
+    assert parsed == Caption(text="a man walks.", tokens=("a/DET", "man/NOUN", "walks/VERB"))
     for line in aist_captions(genre="gLH", situation="sFM", bpm=125) + speech_captions("Well, it's hip-hop!"):
         caption, tokens, start, end = line.split("#")
         assert caption and start == "0.0" and end == "0.0"

@@ -17,7 +17,6 @@ __all__ = [
     "caption_line",
     "aist_captions",
     "speech_captions",
-    "parse_caption_line",
 ]
 
 #: AIST++ genre codes (google/aistplusplus_dataset ``visualizer/categ2name.json``).
@@ -188,9 +187,3 @@ def speech_captions(words: str) -> list:
             [("a", None), ("person", None), ("says", None), *((w, "OTHER") for w in spoken)],
         )
     ]
-
-
-def parse_caption_line(line: str) -> dict:
-    """Split a HumanML3D caption line into caption, tokens, start and end."""
-    caption, tokens, start, end = line.rstrip("\n").rsplit("#", 3)
-    return {"caption": caption, "tokens": tokens.split(" ") if tokens else [], "start": float(start), "end": float(end)}
