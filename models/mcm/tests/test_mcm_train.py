@@ -52,7 +52,6 @@ def config():
 
 @pytest.fixture(scope="module")
 def text_run(data_dir, config, tmp_path_factory):
-    torch.set_num_threads(min(2, torch.get_num_threads()))
     trainer = mcm.make_trainer(data_dir, stage="text", config=config, seed=0)
     eval_set = trainer.make_eval_set(32, seed=123)
     start = trainer.eval_loss(eval_set)
@@ -187,9 +186,14 @@ def test_cli_train_and_sample(data_dir, tmp_path):
     assert result.exit_code == 0, result.output
     listing = json.loads((out_dir / "samples.json").read_text())
     assert [s["caption"] for s in listing["samples"]] == ["a person walks"] * 2 + ["someone walks fast"] * 2
+    assert [s["file"] for s in listing["samples"]] == [f"clip001_{i:03d}.npy" for i in range(4)]
     for record in listing["samples"]:
         motion = np.load(out_dir / record["file"])
         assert motion.shape == (16, 263) and motion.dtype == np.float32 and np.all(np.isfinite(motion))
+    result = runner.invoke(cli, ["sample", "--checkpoint", str(text_ckpt), "--text", "a person walks",
+                                 "--frames", "12", "--steps", "3", "--out", str(out_dir), "--name", "walk"])
+    assert result.exit_code == 0, result.output
+    assert np.load(out_dir / "walk.npy").shape == (12, 263)
     # One-line errors for the user.
     result = runner.invoke(cli, ["train", "--data", str(data_dir), "--stage", "control", "--steps", "1"])
     assert result.exit_code != 0 and "--init" in result.output

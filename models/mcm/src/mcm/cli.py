@@ -15,7 +15,7 @@ def _echo(message: str) -> None:
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
-@click.version_option(package_name="mcm", prog_name="mcm")
+@click.version_option(package_name="motionkit-mcm", prog_name="mcm")
 def cli() -> None:
     """MCM text-to-motion and audio-controlled motion on motionkit's converted folders."""
 
@@ -87,8 +87,13 @@ def train_command(data_dir, stage, config_name, init_checkpoint, out_path, steps
 @click.option("--seed", default=0, show_default=True)
 @click.option("--device", default="cpu", show_default=True)
 @click.option("--clip-weights", help="open-clip weights for a checkpoint trained with CLIP.")
-def sample_command(checkpoint, texts, audio, frames, num_samples, out_dir, sampler, steps, guidance_text, guidance_audio, seed, device, clip_weights):
-    """Sample motions; writes OUT/sample_000.npy ... (T, 263) raw features and OUT/samples.json."""
+@click.option("--name", help="File stem [default: the audio file's stem, else 'sample'].")
+def sample_command(checkpoint, texts, audio, frames, num_samples, out_dir, sampler, steps, guidance_text, guidance_audio, seed, device, clip_weights, name):
+    """Sample motions: OUT/NAME.npy (one motion) or OUT/NAME_000.npy ... (T, 263) raw features, and OUT/samples.json.
+
+    With audio, NAME defaults to the audio file's stem, so that an AIST++ clip or
+    music id in it lets `motionkit eval --music DIR` find the music.
+    """
     import numpy as np
     from motionkit.io import save_json, save_npy
 
@@ -113,11 +118,12 @@ def sample_command(checkpoint, texts, audio, frames, num_samples, out_dir, sampl
     if not np.all(np.isfinite(motions)):
         raise click.ClickException("sampling produced non-finite values")
     out_dir = Path(out_dir)
+    stem = name or (Path(audio).stem if audio else "sample")
     records = []
     for index, (caption, motion) in enumerate(zip(captions, motions)):
-        name = f"sample_{index:03d}"
-        save_npy(out_dir / f"{name}.npy", motion)
-        records.append({"id": name, "file": f"{name}.npy", "caption": caption, "frames": int(motion.shape[0])})
+        clip = stem if len(captions) == 1 else f"{stem}_{index:03d}"
+        save_npy(out_dir / f"{clip}.npy", motion)
+        records.append({"id": clip, "file": f"{clip}.npy", "caption": caption, "frames": int(motion.shape[0])})
     save_json(
         out_dir / "samples.json",
         {
