@@ -237,3 +237,28 @@ def test_model_rejects_bad_inputs():
         model(x_t, timesteps, text, valid=torch.zeros(3, 20, dtype=torch.bool))
     with pytest.raises(ValueError, match="channel_attention"):
         small_config(channel_attention="legacy")
+
+
+def test_guidance_combines_the_three_predictions():
+    from mcm import guided_model_fn
+
+    torch.manual_seed(7)
+    model = MCM(small_config(), text_dim=TEXT_DIM, audio_dim=AUDIO_DIM)
+    perturb(model, 12)
+    x_t, timesteps, _, audio = inputs(model)
+    tokens = HashingTextEncoder(TEXT_DIM)(["a person walks", "someone jumps high", "dance"])
+    text = model.encode_text(tokens)
+    null = model.encode_text(tokens, keep=torch.zeros(3, dtype=torch.bool))
+    valid = torch.ones(3, 20, dtype=torch.bool)
+    with torch.no_grad():
+        full = model(x_t, timesteps, text, valid=valid, audio=audio)
+        text_only = model(x_t, timesteps, text, valid=valid)
+        unconditional = model(x_t, timesteps, null, valid=valid)
+        # The null caption is one learned token, the same for every row.
+        torch.testing.assert_close(null.pooled[0], null.pooled[2])
+        for s_text, s_audio in ((1.0, 1.0), (2.5, 1.0), (1.0, 3.0), (2.0, 0.5)):
+            guided = guided_model_fn(
+                model, text, valid=valid, null_text=null, audio=audio, guidance_text=s_text, guidance_audio=s_audio
+            )(x_t, timesteps)
+            expected = unconditional + s_text * (text_only - unconditional) + s_audio * (full - text_only)
+            torch.testing.assert_close(guided, expected, rtol=1e-5, atol=1e-5)
