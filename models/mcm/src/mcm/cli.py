@@ -141,7 +141,8 @@ def sample_command(checkpoint, texts, audio, frames, num_samples, out_dir, sampl
 def main(argv=None) -> None:
     """Console-script entry point: library errors become one-line messages."""
     try:
-        cli.main(args=argv, prog_name="mcm", standalone_mode=False)
+        # Outside standalone mode click returns the code of click.exceptions.Exit.
+        status = cli.main(args=argv, prog_name="mcm", standalone_mode=False)
     except click.exceptions.Abort:
         click.echo("Aborted.", err=True)
         sys.exit(1)
@@ -151,6 +152,8 @@ def main(argv=None) -> None:
     except MotionkitError as error:
         click.echo(f"Error: {error}", err=True)
         sys.exit(1)
+    if isinstance(status, int) and status != 0:
+        sys.exit(status)
 
 
 if __name__ == "__main__":  # pragma: no cover
