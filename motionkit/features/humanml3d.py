@@ -105,10 +105,16 @@ def _unit(vectors: np.ndarray) -> np.ndarray:
     return vectors / np.sqrt(np.einsum("...i,...i->...", vectors, vectors))[..., None]
 
 
+# The forward pipeline works on component-major arrays ``(3, J, T)``: x, y and
+# z of every joint are contiguous rows over time, so that bone gathers copy
+# whole rows and every rotation is a few whole-array multiply-adds.
+
+
 def _validate_positions(joints, *, check_up_axis: bool) -> np.ndarray:
+    """Validate ``(T, J, 3)`` input and return it component-major, ``(3, 22, T)`` float64."""
     positions = valid_joints(joints, min_joints=HML_NUM_JOINTS, min_frames=2)
-    positions = positions[:, :HML_NUM_JOINTS].astype(np.float64)
-    right_leg = np.linalg.norm(positions[0, 5] - positions[0, 2]) + np.linalg.norm(positions[0, 8] - positions[0, 5])
+    frame0 = positions[0].astype(np.float64)
+    right_leg = np.linalg.norm(frame0[5] - frame0[2]) + np.linalg.norm(frame0[8] - frame0[5])
     low, high = _LEG_LENGTH_RANGE_M
     if right_leg > high:
         raise ParameterError(
@@ -120,31 +126,30 @@ def _validate_positions(joints, *, check_up_axis: bool) -> np.ndarray:
             f"implausible bone lengths: right leg (hip-knee-ankle) is {right_leg:.3g} m on frame 0, "
             f"expected about 0.8 m; joints must be in metres, joint order SMPL (pelvis, left hip, right hip, ...)"
         )
+    components = np.ascontiguousarray(positions[:, :HML_NUM_JOINTS].transpose(2, 1, 0), dtype=np.float64)
     if check_up_axis:
-        spine = _unit(positions[:, 12] - positions[:, 0])
-        mean_spine = spine.mean(axis=0)
+        spine = components[:, 12] - components[:, 0]
+        mean_spine = (spine / np.sqrt((spine * spine).sum(axis=0))).mean(axis=1)
         if abs(mean_spine[2]) > 0.8 and abs(mean_spine[1]) < 0.3:
             raise ParameterError(
                 "joints look z-up (the pelvis-to-neck direction points along z in most frames); "
                 "expected y-up: convert with joints[..., [0, 2, 1]] * [1, 1, -1] (or pass "
                 "check_up_axis=False for a clip that really lies on the floor)"
             )
-    return positions
+    return components
 
 
-def _local_rotations_6d(
-    directions: np.ndarray, root_rot: np.ndarray, ik_parent: np.ndarray, out: np.ndarray
-) -> None:
-    """IK rotations of the 21 bones in 6D, written into ``out`` (T, 21, 6).
+def _local_rotations_6d(directions: np.ndarray, root_rot: np.ndarray, ik_parent: np.ndarray) -> np.ndarray:
+    """IK rotations of the 21 bones in 6D, ``(T, 21, 6)``.
 
-    Each bone's swing takes its rest direction u onto its unit direction v:
+    ``directions`` are unit bone directions ``(3, 21, T)``.  Each bone's swing
+    takes its rest direction u onto its direction v:
     ``(1 + u.v, u x v) / sqrt(2 (1 + u.v))``.  Its local rotation is
     ``conj(parent) * swing``, where the parent is the swing of the bone before
-    it, or the root rotation (``ik_parent < 0``).  Computed on contiguous
-    component arrays, which is several times faster than on ``(..., 4)`` arrays.
+    it, or the root rotation ``root_rot (T, 4)`` (``ik_parent < 0``).
     """
-    rx, ry, rz = T2M_RAW_OFFSETS[1:].T
-    vx, vy, vz = np.ascontiguousarray(np.moveaxis(directions, -1, 0))
+    rx, ry, rz = T2M_RAW_OFFSETS[1:, :, None].transpose(1, 0, 2)
+    vx, vy, vz = directions
     sw = 1.0 + rx * vx + ry * vy + rz * vz
     sx, sy, sz = ry * vz - rz * vy, rz * vx - rx * vz, rx * vy - ry * vx
     scale = 1.0 / np.sqrt(2.0 * np.maximum(sw, 1e-12))
@@ -152,15 +157,17 @@ def _local_rotations_6d(
     opposite = sw < 1e-6
     if np.any(opposite):
         # A bone pointing exactly against its rest direction: any half turn.
-        rest = np.broadcast_to(T2M_RAW_OFFSETS[1:], directions.shape)[opposite]
-        sw[opposite], sx[opposite], sy[opposite], sz[opposite] = qbetween(rest, directions[opposite]).T
+        rest = np.broadcast_to(T2M_RAW_OFFSETS[1:, None, :], opposite.shape + (3,))[opposite]
+        sw[opposite], sx[opposite], sy[opposite], sz[opposite] = qbetween(
+            rest, directions.transpose(1, 2, 0)[opposite]
+        ).T
 
     index = np.maximum(ik_parent, 1) - 1
     from_root = ik_parent < 0
     parent = []
     for swing_component, root_component in zip((sw, sx, sy, sz), root_rot.T):
-        component = swing_component[:, index]
-        component[:, from_root] = root_component[: len(component), None]
+        component = swing_component[index]
+        component[from_root] = root_component[: component.shape[1]]
         parent.append(component)
     pw, px, py, pz = parent
     w = pw * sw + px * sx + py * sy + pz * sz
@@ -168,26 +175,29 @@ def _local_rotations_6d(
     y = pw * sy + px * sz - py * sw - pz * sx
     z = pw * sz - px * sy + py * sx - pz * sw
     # First two columns of the rotation matrix of the unit quaternion.
-    out[..., 0] = 1.0 - 2.0 * (y * y + z * z)
-    out[..., 1] = 2.0 * (x * y + z * w)
-    out[..., 2] = 2.0 * (x * z - y * w)
-    out[..., 3] = 2.0 * (x * y - z * w)
-    out[..., 4] = 1.0 - 2.0 * (x * x + z * z)
-    out[..., 5] = 2.0 * (y * z + x * w)
+    six_d = np.empty((6,) + w.shape)
+    six_d[0] = 1.0 - 2.0 * (y * y + z * z)
+    six_d[1] = 2.0 * (x * y + z * w)
+    six_d[2] = 2.0 * (x * z - y * w)
+    six_d[3] = 2.0 * (x * y - z * w)
+    six_d[4] = 1.0 - 2.0 * (x * x + z * z)
+    six_d[5] = 2.0 * (y * z + x * w)
+    return six_d.transpose(2, 1, 0)
 
 
 def _heading(positions: np.ndarray, *, swap_hips: bool, smooth: bool) -> np.ndarray:
-    """Unit forward direction (T, 3) in the xz plane from hips and shoulders."""
+    """Unit forward direction (T, 3) in the xz plane from hips and shoulders of ``(3, 22, T)``."""
     r_hip, l_hip, r_shoulder, l_shoulder = FACE_JOINTS
     hips = positions[:, r_hip] - positions[:, l_hip]
     if swap_hips:
         # The reference unpacks the hip indices in the wrong order here.
         hips = -hips
-    across = _unit(hips + positions[:, r_shoulder] - positions[:, l_shoulder])
+    across = hips + positions[:, r_shoulder] - positions[:, l_shoulder]
+    across = across / np.sqrt((across * across).sum(axis=0))
     # cross(+y, across) = (across_z, 0, -across_x): the heading lies in the xz plane.
-    forward = np.zeros_like(across)
-    forward[:, 0] = across[:, 2]
-    forward[:, 2] = -across[:, 0]
+    forward = np.zeros((across.shape[1], 3))
+    forward[:, 0] = across[2]
+    forward[:, 2] = -across[0]
     if smooth:
         forward = gaussian_filter1d(forward, _HEADING_SIGMA_FRAMES, axis=0, mode="nearest")
     return _unit(forward)
@@ -196,22 +206,20 @@ def _heading(positions: np.ndarray, *, swap_hips: bool, smooth: bool) -> np.ndar
 def _retarget(positions: np.ndarray):
     """Keep every bone direction, take the target skeleton's bone lengths.
 
-    Returns the new positions (T, 22, 3) and the unit bone directions (T, 21, 3).
-
-    Equivalent to the reference's ``uniform_skeleton`` (IK on the source, then
-    FK with the target offsets), whose rotations cancel out exactly.
+    ``positions (3, 22, T)`` -> new positions ``(3, 22, T)`` and unit bone
+    directions ``(3, 21, T)``.  Equivalent to the reference's
+    ``uniform_skeleton`` (IK on the source, then FK with the target offsets),
+    whose rotations cancel out exactly.
     """
-    src_leg = sum(np.linalg.norm(positions[0, j] - positions[0, T2M_PARENTS[j]]) for j in LEG_LENGTH_JOINTS)
+    bones = positions[:, 1:] - positions[:, T2M_PARENTS[1:]]
+    lengths = np.sqrt((bones * bones).sum(axis=0))
+    directions = bones / lengths
+    src_leg = sum(lengths[j - 1, 0] for j in LEG_LENGTH_JOINTS)
     tgt_leg = sum(HML_TARGET_BONE_LENGTHS[j] for j in LEG_LENGTH_JOINTS)
-    directions = _unit(positions[:, 1:] - positions[:, T2M_PARENTS[1:]])
-    bones = directions * HML_TARGET_BONE_LENGTHS[1:, None]
-    # Each joint = root + the sum of the bones on its path from the root: one
-    # matrix product over all frames.
-    n_frames = len(positions)
-    summed = (_BONE_PATHS @ bones.transpose(1, 0, 2).reshape(HML_NUM_JOINTS - 1, -1)).reshape(
-        HML_NUM_JOINTS, n_frames, 3
-    )
-    return positions[:, :1] * (tgt_leg / src_leg) + summed.transpose(1, 0, 2), directions
+    # Each joint = scaled root + the sum of the bones on its path from the root.
+    out = _BONE_PATHS @ (directions * HML_TARGET_BONE_LENGTHS[1:, None])
+    out += positions[:, :1] * (tgt_leg / src_leg)
+    return out, directions
 
 
 def foot_contacts(positions: np.ndarray, *, threshold: float = 0.002) -> np.ndarray:
@@ -221,29 +229,42 @@ def foot_contacts(positions: np.ndarray, *, threshold: float = 0.002) -> np.ndar
     t + 1, summed over x, y, z, is below ``threshold`` (m^2 per frame).  The
     threshold is per frame, so it means a speed of ``sqrt(threshold) * fps``:
     0.89 m/s at 20 FPS with the HumanML3D default 0.002.
+
+    Parameters
+    ----------
+    positions : np.ndarray, shape (T, J, 3)
+        Joint positions (SMPL order) in metres.
     """
+    positions = np.asarray(positions)
     feet = np.asarray(LEFT_FOOT_JOINTS + RIGHT_FOOT_JOINTS)
     displacement = ((positions[1:, feet] - positions[:-1, feet]) ** 2).sum(axis=-1)
     return (displacement < threshold).astype(np.float32)
 
 
+def _yaw_rotate_components(components: np.ndarray, cos_a, sin_a) -> np.ndarray:
+    """Rotate component-major vectors ``(3, ...)`` about +y (cos / sin broadcast over ``...``)."""
+    x, y, z = components
+    return np.stack([cos_a * x + sin_a * z, y, cos_a * z - sin_a * x])
+
+
 def _canonicalize(positions: np.ndarray, *, fixed: bool):
     """Steps 1-4: retarget, floor, frame-0 root at x = z = 0, frame 0 facing +Z.
 
-    Returns the positions (T, 22, 3) and their unit bone directions (T, 21, 3).
+    ``positions (3, 22, T)`` -> positions ``(3, 22, T)`` and unit bone
+    directions ``(3, 21, T)``.
     """
     positions, directions = _retarget(positions)
-    positions[..., 1] -= positions[..., 1].min()
-    positions[..., 0] -= positions[0, 0, 0]
-    positions[..., 2] -= positions[0, 0, 2]
+    positions[1] -= positions[1].min()
+    positions[0] -= positions[0, 0, 0]
+    positions[2] -= positions[2, 0, 0]
     if fixed:
         face_direction = _heading(positions, swap_hips=False, smooth=True)[0]
     else:
         # The reference turns frame 0 with the *unsmoothed, correctly ordered*
         # heading, and the IK with the smoothed, swapped one.
-        face_direction = _heading(positions[:1], swap_hips=False, smooth=False)[0]
+        face_direction = _heading(positions[:, :, :1], swap_hips=False, smooth=False)[0]
     cos_a, sin_a = _yaw_cos_sin(qbetween(face_direction, _FORWARD))
-    return _yaw_rotate(positions, cos_a, sin_a), _yaw_rotate(directions, cos_a, sin_a)
+    return _yaw_rotate_components(positions, cos_a, sin_a), _yaw_rotate_components(directions, cos_a, sin_a)
 
 
 def canonical_positions(joints, *, variant: str = "humanml3d", check_up_axis: bool = True) -> np.ndarray:
@@ -265,7 +286,7 @@ def canonical_positions(joints, *, variant: str = "humanml3d", check_up_axis: bo
     """
     _check_variant(variant)
     positions = _validate_positions(joints, check_up_axis=check_up_axis)
-    return _canonicalize(positions, fixed=variant == "fixed")[0]
+    return _canonicalize(positions, fixed=variant == "fixed")[0].transpose(2, 1, 0)
 
 
 def joints_to_hml263(
@@ -312,21 +333,27 @@ def joints_to_hml263(
     """
     _check_variant(variant)
     fixed = variant == "fixed"
-    # ``positions`` stays in the world frame (after canonicalisation) throughout.
+    # ``positions`` (3, 22, T) stays in the world frame (after canonicalisation).
     positions, directions = _canonicalize(_validate_positions(joints, check_up_axis=check_up_axis), fixed=fixed)
-    contacts = foot_contacts(positions, threshold=feet_threshold)
+    n_out = positions.shape[2] - 1
+    features = np.empty((n_out, HML263_DIM), dtype=np.float32)
+
+    feet = list(LEFT_FOOT_JOINTS + RIGHT_FOOT_JOINTS)
+    step = np.diff(positions[:, feet], axis=2)
+    features[:, FOOT_CONTACTS] = ((step * step).sum(axis=0) < feet_threshold).T
 
     heading = _heading(positions, swap_hips=not fixed, smooth=True)
     root_rot = qbetween(heading, np.broadcast_to(_FORWARD, heading.shape))
     root_rot[0] = (1.0, 0.0, 0.0, 0.0)
+    heading_change = qmul(root_rot[1:], qinv(root_rot[:-1]))
+    if fixed:
+        heading_change = np.where(heading_change[:, :1] < 0, -heading_change, heading_change)
+    features[:, ROOT_ROT_VELOCITY] = np.arcsin(np.clip(heading_change[:, 2:3], -1.0, 1.0))
 
-    # IK swing rotations: bone j's rotation takes its rest direction to the
-    # observed one, relative to the rotation of the bone before it.
-    n_out = len(positions) - 1
-    features = np.empty((n_out, HML263_DIM), dtype=np.float32)
-    # Only frames 0 .. T-2 are kept, so the rotations of the last are skipped.
-    rot6d = np.empty((n_out, HML_NUM_JOINTS - 1, 6), dtype=np.float32)
-    _local_rotations_6d(directions[:-1], root_rot, _IK_PARENT_FIXED if fixed else _IK_PARENT_REFERENCE, rot6d)
+    # IK swing rotations of frames 0 .. T-2 (the last frame is not kept).
+    rot6d = _local_rotations_6d(
+        directions[:, :, :-1], root_rot, _IK_PARENT_FIXED if fixed else _IK_PARENT_REFERENCE
+    )
     features[:, ROTATIONS_6D] = rot6d.reshape(n_out, -1)
 
     # Root rotations are pure yaws (the heading has no y component), so they
@@ -334,21 +361,17 @@ def joints_to_hml263(
     cos_a, sin_a = _yaw_cos_sin(root_rot)
     root = positions[:, 0]
     frame = slice(None, -1) if fixed else slice(1, None)
-    root_velocity = _yaw_rotate(root[1:] - root[:-1], cos_a[frame], sin_a[frame])
-    heading_change = qmul(root_rot[1:], qinv(root_rot[:-1]))
-    if fixed:
-        heading_change = np.where(heading_change[:, :1] < 0, -heading_change, heading_change)
+    root_velocity = _yaw_rotate_components(np.diff(root, axis=1), cos_a[frame], sin_a[frame])
+    features[:, ROOT_LINEAR_VELOCITY] = root_velocity[[0, 2]].T
 
-    ric = positions - root[:, None, :] * np.array([1.0, 0.0, 1.0])
-    ric = _yaw_rotate(ric, cos_a[:, None], sin_a[:, None])
-    local_velocity = _yaw_rotate(positions[1:] - positions[:-1], cos_a[:-1, None], sin_a[:-1, None])
-
-    features[:, ROOT_ROT_VELOCITY] = np.arcsin(np.clip(heading_change[:, 2:3], -1.0, 1.0))
-    features[:, ROOT_LINEAR_VELOCITY] = root_velocity[:, [0, 2]]
-    features[:, ROOT_HEIGHT] = ric[:-1, 0, 1:2]
-    features[:, RIC_POSITIONS] = ric[:-1, 1:].reshape(n_out, -1)
-    features[:, LOCAL_VELOCITIES] = local_velocity.reshape(n_out, -1)
-    features[:, FOOT_CONTACTS] = contacts
+    ric = positions[:, :, :-1].copy()
+    ric[0] -= root[0, :-1]
+    ric[2] -= root[2, :-1]
+    ric = _yaw_rotate_components(ric, cos_a[:-1], sin_a[:-1])
+    features[:, ROOT_HEIGHT] = ric[1, 0, :, None]
+    features[:, RIC_POSITIONS] = ric[:, 1:].transpose(2, 1, 0).reshape(n_out, -1)
+    local_velocity = _yaw_rotate_components(np.diff(positions, axis=2), cos_a[:-1], sin_a[:-1])
+    features[:, LOCAL_VELOCITIES] = local_velocity.transpose(2, 1, 0).reshape(n_out, -1)
     return features
 
 
