@@ -7,11 +7,11 @@ Each command lives in its own module; errors meant for the user are raised as
 
 from __future__ import annotations
 
-import sys
-
 import click
 
-from motionkit import MotionkitError, __version__
+from motionkit import __version__
+
+from .entry import run_entry_point
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
@@ -36,20 +36,7 @@ _register()
 
 def main(argv=None) -> None:
     """Console-script entry point: library errors become one-line messages."""
-    try:
-        # Outside standalone mode click returns the code of click.exceptions.Exit.
-        status = cli.main(args=argv, prog_name="motionkit", standalone_mode=False)
-    except click.exceptions.Abort:
-        click.echo("Aborted.", err=True)
-        sys.exit(1)
-    except click.ClickException as error:
-        error.show()
-        sys.exit(error.exit_code)
-    except MotionkitError as error:
-        click.echo(f"Error: {error}", err=True)
-        sys.exit(1)
-    if isinstance(status, int) and status != 0:
-        sys.exit(status)
+    run_entry_point(cli, argv, prog_name="motionkit")
 
 
 if __name__ == "__main__":  # pragma: no cover

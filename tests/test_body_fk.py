@@ -12,25 +12,7 @@ from motionkit.body import (
     smplx_body_joints,
 )
 from motionkit.exceptions import ParameterError
-
-
-def reference_fk(poses, rest, parents, transl=None):
-    """Per-joint loop with scipy rotations: p_i = p_parent + G_parent (J_i - J_parent), G_i = G_parent R_i."""
-    num_frames, num_joints = poses.shape[:2]
-    positions = np.zeros((num_frames, num_joints, 3))
-    world = [None] * num_joints
-    for joint in range(num_joints):
-        local = Rotation.from_rotvec(poses[:, joint]).as_matrix()
-        parent = parents[joint]
-        if parent < 0:
-            world[joint] = local
-            positions[:, joint] = rest[joint]
-        else:
-            world[joint] = world[parent] @ local
-            positions[:, joint] = positions[:, parent] + np.einsum("tij,j->ti", world[parent], rest[joint] - rest[parent])
-    if transl is not None:
-        positions += transl[:, None]
-    return positions
+from independent_fk import reference_fk
 
 
 def test_embedded_rest_skeleton_is_the_documented_smpl_male_one():

@@ -10,7 +10,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 from click.testing import CliRunner
-from scipy.spatial.transform import Rotation
 
 from motionkit.body import SMPL_MALE_REST_JOINTS, SMPL_PARENTS_24
 from motionkit.convert.aistpp import aist_conversion, music_bpm, parse_sequence_name
@@ -20,6 +19,7 @@ from motionkit.convert.runner import OutputFolderError, run_conversion
 from motionkit.data import parse_caption_line
 from motionkit.features import hml263_to_joints, joints_to_hml263, mean_std
 from motionkit_cli.main import cli
+from independent_fk import reference_fk
 
 DURATIONS = (3.0, 3.5, 2.5, 4.0, 3.2, 2.8)
 MUSIC = ("mBR0", "mHO3")
@@ -41,22 +41,6 @@ class _Exploit:
 
     def __reduce__(self):
         return (os.system, (f"touch {self.target}",))
-
-
-def reference_fk(poses, rest, parents, transl):
-    """Independent FK: per-joint loop with scipy rotations."""
-    num_frames, num_joints = poses.shape[:2]
-    positions = np.zeros((num_frames, num_joints, 3))
-    world = [None] * num_joints
-    for joint in range(num_joints):
-        local = Rotation.from_rotvec(poses[:, joint]).as_matrix()
-        parent = parents[joint]
-        if parent < 0:
-            world[joint], positions[:, joint] = local, rest[joint]
-        else:
-            world[joint] = world[parent] @ local
-            positions[:, joint] = positions[:, parent] + np.einsum("tij,j->ti", world[parent], rest[joint] - rest[parent])
-    return positions + transl[:, None]
 
 
 def write_bad_inputs(root: Path, sentinel: Path) -> None:

@@ -6,7 +6,6 @@ import json
 import numpy as np
 import pytest
 from click.testing import CliRunner
-from scipy.spatial.transform import Rotation
 
 from motionkit.body import SMPL_MALE_REST_JOINTS, SMPL_PARENTS_24
 from motionkit.convert.beat2 import beat_conversion
@@ -16,6 +15,7 @@ from motionkit.data import parse_caption_line
 from motionkit.exceptions import MotionkitError
 from motionkit.features import joints_to_hml263
 from motionkit_cli.main import cli
+from independent_fk import reference_fk
 
 CLIPS = {  # id: (frames at 30 FPS, split, words)
     "2_scott_0_1_1": (95, "train", ["hello", "everyone", "today"]),
@@ -45,21 +45,6 @@ def long_textgrid(words, seconds):
               f"        xmax = {seconds}", "        intervals: size = 1", "        intervals [1]:",
               "            xmin = 0", f"            xmax = {seconds}", '            text = "AH"']
     return "\n".join(lines) + "\n"
-
-
-def reference_fk(poses, rest, parents, transl):
-    num_frames, num_joints = poses.shape[:2]
-    positions = np.zeros((num_frames, num_joints, 3))
-    world = [None] * num_joints
-    for joint in range(num_joints):
-        local = Rotation.from_rotvec(poses[:, joint]).as_matrix()
-        parent = parents[joint]
-        if parent < 0:
-            world[joint], positions[:, joint] = local, rest[joint]
-        else:
-            world[joint] = world[parent] @ local
-            positions[:, joint] = positions[:, parent] + np.einsum("tij,j->ti", world[parent], rest[joint] - rest[parent])
-    return positions + transl[:, None]
 
 
 def to_20fps(joints_30):

@@ -31,7 +31,7 @@ import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
 from ..exceptions import ParameterError
-from ..rotations import qbetween, qinv, qmul, qrot, quat_to_cont6d
+from ..rotations import qbetween, qinv, qmul
 from ..skeleton import (
     FACE_JOINTS,
     HML_NUM_JOINTS,
@@ -235,10 +235,14 @@ def foot_contacts(positions: np.ndarray, *, threshold: float = 0.002) -> np.ndar
     positions : np.ndarray, shape (T, J, 3)
         Joint positions (SMPL order) in metres.
     """
-    positions = np.asarray(positions)
-    feet = np.asarray(LEFT_FOOT_JOINTS + RIGHT_FOOT_JOINTS)
-    displacement = ((positions[1:, feet] - positions[:-1, feet]) ** 2).sum(axis=-1)
-    return (displacement < threshold).astype(np.float32)
+    positions = valid_joints(positions, min_joints=max(RIGHT_FOOT_JOINTS) + 1, min_frames=2)
+    return _foot_contacts(np.asarray(positions, dtype=np.float64).transpose(2, 1, 0), threshold)
+
+
+def _foot_contacts(positions: np.ndarray, threshold: float) -> np.ndarray:
+    """:func:`foot_contacts` of component-major positions ``(3, J, T)``."""
+    step = np.diff(positions[:, list(LEFT_FOOT_JOINTS + RIGHT_FOOT_JOINTS)], axis=2)
+    return ((step * step).sum(axis=0) < threshold).T.astype(np.float32)
 
 
 def _yaw_rotate_components(components: np.ndarray, cos_a, sin_a) -> np.ndarray:
@@ -338,9 +342,7 @@ def joints_to_hml263(
     n_out = positions.shape[2] - 1
     features = np.empty((n_out, HML263_DIM), dtype=np.float32)
 
-    feet = list(LEFT_FOOT_JOINTS + RIGHT_FOOT_JOINTS)
-    step = np.diff(positions[:, feet], axis=2)
-    features[:, FOOT_CONTACTS] = ((step * step).sum(axis=0) < feet_threshold).T
+    features[:, FOOT_CONTACTS] = _foot_contacts(positions, feet_threshold)
 
     heading = _heading(positions, swap_hips=not fixed, smooth=True)
     root_rot = qbetween(heading, np.broadcast_to(_FORWARD, heading.shape))

@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import click
 
-from motionkit import MotionkitError
+from motionkit_cli.entry import run_entry_point
 
 
 def _echo(message: str) -> None:
@@ -140,20 +139,7 @@ def sample_command(checkpoint, texts, audio, frames, num_samples, out_dir, sampl
 
 def main(argv=None) -> None:
     """Console-script entry point: library errors become one-line messages."""
-    try:
-        # Outside standalone mode click returns the code of click.exceptions.Exit.
-        status = cli.main(args=argv, prog_name="mcm", standalone_mode=False)
-    except click.exceptions.Abort:
-        click.echo("Aborted.", err=True)
-        sys.exit(1)
-    except click.ClickException as error:
-        error.show()
-        sys.exit(error.exit_code)
-    except MotionkitError as error:
-        click.echo(f"Error: {error}", err=True)
-        sys.exit(1)
-    if isinstance(status, int) and status != 0:
-        sys.exit(status)
+    run_entry_point(cli, argv, prog_name="mcm")
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -55,12 +55,8 @@ class FiLM(nn.Module):
         return self.out_layers(self.norm(h) * (1 + gamma) + beta)
 
 
-class TimeWiseSelfAttention(nn.Module):
-    """Linear self-attention over time, per head of ``D / H`` channels.
-
-    Q is softmaxed over its channels, K over valid frames; ``A = K^T V``
-    (d x d per head) and ``Y = Q A`` (MotionDiffuse ``LinearTemporalSelfAttention``).
-    """
+class _SelfAttention(nn.Module):
+    """Pre-LN Q/K/V projections of one self-attention sub-block, output through FiLM."""
 
     def __init__(self, latent_dim: int, num_heads: int, dropout: float, time_embed_dim: int):
         super().__init__()
@@ -71,6 +67,14 @@ class TimeWiseSelfAttention(nn.Module):
         self.value = nn.Linear(latent_dim, latent_dim)
         self.dropout = nn.Dropout(dropout)
         self.proj_out = FiLM(latent_dim, time_embed_dim, dropout)
+
+
+class TimeWiseSelfAttention(_SelfAttention):
+    """Linear self-attention over time, per head of ``D / H`` channels.
+
+    Q is softmaxed over its channels, K over valid frames; ``A = K^T V``
+    (d x d per head) and ``Y = Q A`` (MotionDiffuse ``LinearTemporalSelfAttention``).
+    """
 
     def forward(self, x, emb, valid):
         batch, frames, width = x.shape
@@ -85,7 +89,7 @@ class TimeWiseSelfAttention(nn.Module):
         return x + self.proj_out(y, emb)
 
 
-class ChannelWiseSelfAttention(nn.Module):
+class ChannelWiseSelfAttention(_SelfAttention):
     """Self-attention among the channels of each of H groups of ``C_g = D / H`` channels.
 
     Variants
@@ -103,17 +107,10 @@ class ChannelWiseSelfAttention(nn.Module):
     """
 
     def __init__(self, latent_dim: int, num_heads: int, dropout: float, time_embed_dim: int, *, variant: str = "grouped"):
-        super().__init__()
         if variant not in ("grouped", "paper_softmax"):
             raise ValueError(f"variant must be 'grouped' or 'paper_softmax', got {variant!r}")
+        super().__init__(latent_dim, num_heads, dropout, time_embed_dim)
         self.variant = variant
-        self.num_heads = num_heads
-        self.norm = nn.LayerNorm(latent_dim)
-        self.query = nn.Linear(latent_dim, latent_dim)
-        self.key = nn.Linear(latent_dim, latent_dim)
-        self.value = nn.Linear(latent_dim, latent_dim)
-        self.dropout = nn.Dropout(dropout)
-        self.proj_out = FiLM(latent_dim, time_embed_dim, dropout)
 
     def forward(self, x, emb, valid):
         batch, frames, width = x.shape

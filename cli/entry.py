@@ -1,0 +1,32 @@
+"""Console-script wrapper shared by ``motionkit`` and the model packages' CLIs (e.g. ``mcm``)."""
+
+from __future__ import annotations
+
+import sys
+
+import click
+
+from motionkit import MotionkitError
+
+
+def run_entry_point(group: click.Group, argv=None, *, prog_name: str) -> None:
+    """Run a click group so that every error meant for the user is one line, never a traceback.
+
+    :class:`click.ClickException` and :class:`motionkit.MotionkitError` print
+    ``Error: ...`` and exit 1 (usage errors 2); the exit code of
+    ``click.exceptions.Exit`` is propagated (click returns it instead of
+    exiting when ``standalone_mode=False``).
+    """
+    try:
+        status = group.main(args=argv, prog_name=prog_name, standalone_mode=False)
+    except click.exceptions.Abort:
+        click.echo("Aborted.", err=True)
+        sys.exit(1)
+    except click.ClickException as error:
+        error.show()
+        sys.exit(error.exit_code)
+    except MotionkitError as error:
+        click.echo(f"Error: {error}", err=True)
+        sys.exit(1)
+    if isinstance(status, int) and status != 0:
+        sys.exit(status)
