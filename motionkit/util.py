@@ -126,3 +126,25 @@ def valid_feature_matrix(features, *, name: str = "features", min_rows: int = 1)
         )
     valid_finite(array, name)
     return array.astype(np.float64, copy=False)
+
+
+def as_random_source(rng):
+    """Turn ``rng`` into a random source for the sampled metric protocols.
+
+    Parameters
+    ----------
+    rng : None, int, numpy.random.Generator or numpy.random.RandomState
+        ``None`` draws unseeded (not reproducible); an int seeds a new
+        ``default_rng``; a ``RandomState`` reproduces the reference code's
+        ``np.random`` draws exactly.
+    """
+    if rng is None:
+        return np.random.default_rng()
+    if isinstance(rng, (np.random.Generator, np.random.RandomState)):
+        return rng
+    if isinstance(rng, (int, np.integer)) and not isinstance(rng, bool):
+        return np.random.default_rng(int(rng))
+    raise ParameterError(
+        "rng must be None, a numpy.random.Generator, a numpy.random.RandomState or an int seed, "
+        f"got {rng!r}"
+    )

@@ -20,19 +20,9 @@ import numpy as np
 from scipy.spatial.distance import pdist
 
 from ..exceptions import ParameterError
-from ..util import valid_feature_matrix
+from ..util import as_random_source, valid_feature_matrix
 
 __all__ = ["diversity"]
-
-
-def _as_generator(rng):
-    if rng is None:
-        return np.random.default_rng()
-    if isinstance(rng, (np.random.Generator, np.random.RandomState)):
-        return rng
-    if isinstance(rng, (int, np.integer)) and not isinstance(rng, bool):
-        return np.random.default_rng(int(rng))
-    raise ParameterError(f"rng must be None, an int seed, a numpy Generator or a RandomState, got {type(rng).__name__}")
 
 
 def diversity(feats, *, n_pairs=None, rng=None) -> float:
@@ -80,7 +70,7 @@ def diversity(feats, *, n_pairs=None, rng=None) -> float:
         raise ParameterError(f"n_pairs must be None or an int, got {n_pairs!r}")
     if not 1 <= n_pairs <= num_samples:
         raise ParameterError(f"n_pairs must be between 1 and the number of samples ({num_samples}), got {n_pairs}")
-    generator = _as_generator(rng)
+    generator = as_random_source(rng)
     first = generator.choice(num_samples, int(n_pairs), replace=False)
     second = generator.choice(num_samples, int(n_pairs), replace=False)
     return float(np.linalg.norm(feats[first] - feats[second], axis=1).mean())

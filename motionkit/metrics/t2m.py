@@ -39,7 +39,7 @@ from collections.abc import Callable, Mapping
 import numpy as np
 
 from ..exceptions import ParameterError
-from ..util import valid_finite
+from ..util import as_random_source, valid_finite
 
 __all__ = [
     "euclidean_distance_matrix",
@@ -92,23 +92,6 @@ def _valid_pairs(text_emb, motion_emb):
             f"got {text.shape} and {motion.shape}"
         )
     return text, motion
-
-
-def _as_generator(rng):
-    """Turn ``rng`` (None, int seed, Generator or RandomState) into a random source.
-
-    ``None`` draws unseeded (not reproducible), as :func:`motionkit.metrics.diversity` does.
-    """
-    if rng is None:
-        return np.random.default_rng()
-    if isinstance(rng, (np.random.Generator, np.random.RandomState)):
-        return rng
-    if isinstance(rng, (int, np.integer)) and not isinstance(rng, bool):
-        return np.random.default_rng(int(rng))
-    raise ParameterError(
-        "rng must be None, a numpy.random.Generator, a numpy.random.RandomState or an int seed, "
-        f"got {rng!r}"
-    )
 
 
 def euclidean_distance_matrix(embeddings_a, embeddings_b) -> np.ndarray:
@@ -269,7 +252,7 @@ def multimodality(emb, *, n_pairs: int | None = None, rng=None) -> float:
             f"n_pairs ({n_pairs}) must be smaller than the number of generations per text "
             f"({num_repeats}), as the reference asserts; got emb of shape {values.shape}"
         )
-    source = _as_generator(rng)
+    source = as_random_source(rng)
     first = source.choice(num_repeats, n_pairs, replace=False)
     second = source.choice(num_repeats, n_pairs, replace=False)
     return float(np.linalg.norm(values[:, first] - values[:, second], axis=2).mean())
@@ -325,7 +308,7 @@ def replicate(fn: Callable, *, n: int = REPLICATION_TIMES, rng=0):
     if not callable(fn):
         raise ParameterError(f"fn must be callable, got {fn!r}")
     n = _positive_int(n, "n")
-    source = _as_generator(rng)
+    source = as_random_source(rng)
     results = [fn(source) for _ in range(n)]
     if isinstance(results[0], Mapping):
         keys = list(results[0])
