@@ -101,3 +101,13 @@ def test_caption_lines_have_the_humanml3d_shape():
     assert "fast" in aist_captions(genre="gBR", situation="sBM", bpm=130)[1]
     assert "slow" in aist_captions(genre="gBR", situation="sBM", bpm=80)[1]
     assert speech_captions("")[0].startswith("a person gestures while talking.")
+
+
+def test_unreadable_audio_is_a_parameter_error(tmp_path):
+    from motionkit import ParameterError
+    from motionkit.convert.audio import audio_features
+
+    broken = tmp_path / "broken.wav"
+    broken.write_bytes(b"")
+    with pytest.raises(ParameterError, match="cannot read audio"):
+        audio_features(broken)

@@ -200,3 +200,18 @@ def test_cli_train_and_sample(data_dir, tmp_path):
     result = runner.invoke(cli, ["sample", "--checkpoint", str(text_ckpt), "--text", "x", "--frames", "16",
                                  "--audio", str(data_dir / "audio_features" / "clip001.npy"), "--out", str(out_dir)])
     assert result.exit_code != 0 and "no control branch" in result.output
+
+
+def test_unreadable_checkpoint_is_a_one_line_error(tmp_path):
+    from mcm.checkpoint import read_checkpoint
+
+    broken = tmp_path / "broken.pt"
+    broken.write_bytes(b"not a checkpoint")
+    with pytest.raises(motionkit.ParameterError, match="not a readable MCM checkpoint"):
+        read_checkpoint(broken)
+    torch.save({"format": "something else"}, tmp_path / "other.pt")
+    with pytest.raises(motionkit.ParameterError, match="not an MCM checkpoint"):
+        read_checkpoint(tmp_path / "other.pt")
+    result = CliRunner().invoke(cli, ["sample", "--checkpoint", str(broken), "--text", "hi", "--frames", "8",
+                                      "--out", str(tmp_path / "s")])
+    assert result.exit_code == 1 and "not a readable MCM checkpoint" in result.output

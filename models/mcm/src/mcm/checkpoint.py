@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from motionkit import ParameterError
 
 from .config import MCMConfig
 from .diffusion import GaussianDiffusion
@@ -101,9 +102,12 @@ def read_checkpoint(path) -> dict:
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"checkpoint {path} not found")
-    payload = torch.load(path, map_location="cpu", weights_only=True)
+    try:
+        payload = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as error:  # truncated file, not a torch archive, unsafe pickle, ...
+        raise ParameterError(f"{path} is not a readable MCM checkpoint ({type(error).__name__})") from error
     if not isinstance(payload, dict) or payload.get("format") != FORMAT:
-        raise ValueError(f"{path} is not an MCM checkpoint (expected format {FORMAT!r})")
+        raise ParameterError(f"{path} is not an MCM checkpoint (expected format {FORMAT!r})")
     return payload
 
 
