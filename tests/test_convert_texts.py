@@ -103,6 +103,7 @@ def test_caption_lines_have_the_humanml3d_shape():
     assert speech_captions("")[0].startswith("a person gestures while talking.")
 
 
+@pytest.mark.filterwarnings("ignore")  # librosa warns before falling back to audioread
 def test_unreadable_audio_is_a_parameter_error(tmp_path):
     from motionkit import ParameterError
     from motionkit.convert.audio import audio_features
