@@ -52,6 +52,12 @@ def test_recover_is_batched(humanml3d_dir):
     assert joints.shape == (2, 170, 22, 3)
     np.testing.assert_array_equal(joints[0], hml263_to_joints(features))
     np.testing.assert_array_equal(joints[1], hml263_to_joints(features[::-1].copy()))
+    # A batch larger than one internal block (4096 frames), with two leading axes.
+    big = np.stack([np.roll(features, shift, axis=0) for shift in range(30)]).reshape(5, 6, 170, 263)
+    recovered = hml263_to_joints(big)
+    assert recovered.shape == (5, 6, 170, 22, 3)
+    np.testing.assert_array_equal(recovered[4, 5], hml263_to_joints(np.roll(features, 29, axis=0)))
+    np.testing.assert_array_equal(recovered[0, 3], hml263_to_joints(np.roll(features, 3, axis=0)))
 
 
 def test_real_clip_000021_matches_reference(humanml3d_dir, reference):

@@ -455,17 +455,38 @@ def hml263_to_joints(features, *, variant: str = "humanml3d") -> np.ndarray:
     _check_variant(variant)
     array = valid_features(features, dim=HML263_DIM)
     out_dtype = np.float32 if array.dtype == np.float32 else np.float64
+    joints = np.empty(array.shape[:-1] + (HML_NUM_JOINTS, 3), dtype=out_dtype)
+    if array.ndim == 2:
+        _recover_joints(array, variant, joints)
+        return joints
+    # Batches go through in blocks of about _BLOCK_FRAMES frames, so that the
+    # float64 temporaries stay in cache (2-3x faster than one huge block).
+    n_frames = array.shape[-2]
+    flat_in = array.reshape(-1, n_frames, HML263_DIM)
+    flat_out = joints.reshape(-1, n_frames, HML_NUM_JOINTS, 3)
+    step = max(1, _BLOCK_FRAMES // n_frames)
+    for start in range(0, len(flat_in), step):
+        _recover_joints(flat_in[start : start + step], variant, flat_out[start : start + step])
+    return joints
+
+
+#: Frames recovered at a time by :func:`hml263_to_joints` on batches.
+_BLOCK_FRAMES = 4096
+
+
+def _recover_joints(features: np.ndarray, variant: str, out: np.ndarray) -> None:
+    """recover_from_ric of validated ``(..., T, 263)`` features into ``out (..., T, 22, 3)``."""
     # Only the root channels and the RIC positions are needed.
-    data = array[..., : RIC_POSITIONS.stop].astype(np.float64)
+    data = features[..., : RIC_POSITIONS.stop].astype(np.float64)
     _, cos_a, sin_a, root_position = _recover_root(data, variant)
     lead = data.shape[:-1]
-    ric = _yaw_rotate(data[..., RIC_POSITIONS].reshape(lead + (HML_NUM_JOINTS - 1, 3)), cos_a[..., None], sin_a[..., None])
-    joints = np.empty(lead + (HML_NUM_JOINTS, 3), dtype=out_dtype)
-    joints[..., 0, :] = root_position
-    joints[..., 1:, 0] = ric[..., 0] + root_position[..., None, 0]
-    joints[..., 1:, 1] = ric[..., 1]
-    joints[..., 1:, 2] = ric[..., 2] + root_position[..., None, 2]
-    return joints
+    ric = _yaw_rotate(
+        data[..., RIC_POSITIONS].reshape(lead + (HML_NUM_JOINTS - 1, 3)), cos_a[..., None], sin_a[..., None]
+    )
+    out[..., 0, :] = root_position
+    out[..., 1:, 0] = ric[..., 0] + root_position[..., None, 0]
+    out[..., 1:, 1] = ric[..., 1]
+    out[..., 1:, 2] = ric[..., 2] + root_position[..., None, 2]
 
 
 def mean_std(feature_arrays, *, skip_nan: bool = True):
