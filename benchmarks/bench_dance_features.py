@@ -27,6 +27,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from _timing import median_time
 
 from motionkit.evaluation.dance import reference_bank, reference_paths
 from motionkit.features import geometric_features, kinetic_features
@@ -42,15 +43,6 @@ def synthetic_clip(n_frames: int, seed: int) -> np.ndarray:
     motion = sum(0.08 * np.sin(2 * np.pi * freq[i] * t + phase[i]) for i in range(3))
     root = np.cumsum(rng.normal(0, 0.002, size=(n_frames, 1, 3)), axis=0)
     return (rest + motion + root).astype(np.float32)
-
-
-def median_time(function, repeat: int) -> float:
-    times = []
-    for _ in range(repeat):
-        start = time.perf_counter()
-        function()
-        times.append(time.perf_counter() - start)
-    return float(np.median(times))
 
 
 def bench_clip(n_frames: int, repeat: int, reference_dir: str | None) -> None:

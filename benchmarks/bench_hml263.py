@@ -25,6 +25,7 @@ import sys
 import time
 
 import numpy as np
+from _timing import median_time
 
 from motionkit.features import hml263_to_joints, joints_to_hml263
 from motionkit.features.batch import batch_joints_to_hml263
@@ -36,16 +37,6 @@ def _sequence(n_frames: int, seed: int = 0) -> np.ndarray:
 
     walk = synthetic_motions.walking(n_frames=n_frames, seed=seed)
     return walk.astype(np.float32)
-
-
-def _best_of(function, repeat: int) -> float:
-    """Median wall time of ``repeat`` calls (seconds)."""
-    times = []
-    for _ in range(repeat):
-        start = time.perf_counter()
-        function()
-        times.append(time.perf_counter() - start)
-    return float(np.median(times))
 
 
 def _load_reference(reference_dir: str):
@@ -71,15 +62,15 @@ def main() -> None:
         roundtrip()
 
     rows = []
-    t_fwd = _best_of(lambda: joints_to_hml263(joints), args.repeat)
-    t_inv = _best_of(lambda: hml263_to_joints(features), args.repeat)
-    t_both = _best_of(roundtrip, args.repeat)
+    t_fwd = median_time(lambda: joints_to_hml263(joints), args.repeat)
+    t_inv = median_time(lambda: hml263_to_joints(features), args.repeat)
+    t_both = median_time(roundtrip, args.repeat)
     rows.append(("joints_to_hml263, 1 sequence", args.frames / t_fwd, t_fwd))
     rows.append(("hml263_to_joints, 1 sequence", len(features) / t_inv, t_inv))
     rows.append(("both directions, 1 sequence", args.frames / t_both, t_both))
 
     batch = np.stack([features] * args.batch)
-    t_batch = _best_of(lambda: hml263_to_joints(batch), max(3, args.repeat // 10))
+    t_batch = median_time(lambda: hml263_to_joints(batch), max(3, args.repeat // 10))
     rows.append((f"hml263_to_joints, batch of {args.batch}", batch.shape[0] * batch.shape[1] / t_batch, t_batch))
 
     folder = [_sequence(args.frames, seed=i) for i in range(args.folder_size)]
@@ -108,8 +99,8 @@ def main() -> None:
         ref_times, our_times = [], []
         for _ in range(args.repeat):
             # Interleaved, so that both see the same load.
-            ref_times.append(_best_of(ref_roundtrip, 1))
-            our_times.append(_best_of(roundtrip, 1))
+            ref_times.append(median_time(ref_roundtrip, 1))
+            our_times.append(median_time(roundtrip, 1))
         t_ref, t_ours = float(np.median(ref_times)), float(np.median(our_times))
         print(f"reference (HumanML3D process_file + recover_from_ric), torch threads={torch.get_num_threads()}")
         print(f"  {'both directions, 1 sequence':<48s} {args.frames / t_ref:>12,.0f} frames/s  ({t_ref * 1e3:8.2f} ms)")

@@ -10,11 +10,6 @@ import numpy as np
 
 from .exceptions import ParameterError
 
-#: Largest plausible distance (metres) of any joint from the first-frame root of
-#: a human motion clip.  Larger values almost always mean centimetres or a
-#: missing ``smpl_scaling``.
-MAX_PLAUSIBLE_EXTENT_M = 50.0
-
 
 def valid_finite(array: np.ndarray, name: str) -> None:
     """Raise if ``array`` holds NaN or infinity."""

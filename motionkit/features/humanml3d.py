@@ -77,9 +77,8 @@ _LEG_LENGTH_RANGE_M = (0.2, 3.0)
 # Parent index of each bone for the IK rotations; -1 marks "relative to the root
 # rotation".  HumanML3D starts every kinematic chain, the arm chains at spine3
 # (joint 9) included, from the root rotation.
-_CHILDREN = np.arange(1, HML_NUM_JOINTS)
 _IK_PARENT_REFERENCE = np.array(
-    [-1 if (p == 0 or c in (13, 14)) else p for c, p in zip(_CHILDREN, T2M_PARENTS[1:])]
+    [-1 if (p == 0 or c in (13, 14)) else p for c, p in enumerate(T2M_PARENTS[1:], start=1)]
 )
 _IK_PARENT_FIXED = np.array([-1 if p == 0 else p for p in T2M_PARENTS[1:]])
 

@@ -22,7 +22,8 @@ from types import MappingProxyType
 
 import numpy as np
 
-HML_NUM_JOINTS = 22
+from ..skeleton import HML_NUM_JOINTS
+
 HML263_DIM = 8 + 9 * (HML_NUM_JOINTS - 1) + 3 * HML_NUM_JOINTS
 
 ROOT_ROT_VELOCITY = slice(0, 1)
