@@ -9,7 +9,12 @@ import pytest
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 #: Real files of the public HumanML3D release, kept beside (never inside) the repository.
-HUMANML3D_SAMPLE_DIR = REPO_ROOT.parent / "shared" / "data" / "humanml3d"
+SHARED_DATA_DIR = REPO_ROOT.parent / "shared" / "data"
+HUMANML3D_SAMPLE_DIR = SHARED_DATA_DIR / "humanml3d"
+#: Two real AIST++ SMPL fits (``motions/``) with their triangulated keypoints (``keypoints3d/``).
+AISTPP_SAMPLE_DIR = SHARED_DATA_DIR / "aistpp"
+#: Two real AMASS SMPL-H sample files.
+AMASS_SAMPLE_DIR = SHARED_DATA_DIR / "amass"
 #: Arrays produced by running the reference implementations (see tests/data/README.md).
 TEST_DATA_DIR = Path(__file__).resolve().parent / "data"
 
@@ -20,6 +25,22 @@ def humanml3d_dir() -> Path:
     if not (HUMANML3D_SAMPLE_DIR / "new_joint_vecs" / "012314.npy").is_file():
         pytest.skip(f"real HumanML3D sample not found at {HUMANML3D_SAMPLE_DIR}")
     return HUMANML3D_SAMPLE_DIR
+
+
+@pytest.fixture(scope="session")
+def aistpp_dir() -> Path:
+    """Folder of the two real AIST++ fits; the test is skipped when it is absent."""
+    if not (AISTPP_SAMPLE_DIR / "motions" / "gBR_sBM_cAll_d04_mBR2_ch08.pkl").is_file():
+        pytest.skip(f"real AIST++ sample not found at {AISTPP_SAMPLE_DIR}")
+    return AISTPP_SAMPLE_DIR
+
+
+@pytest.fixture(scope="session")
+def amass_dir() -> Path:
+    """Folder of the two real AMASS SMPL-H samples; the test is skipped when it is absent."""
+    if not (AMASS_SAMPLE_DIR / "amass_sample_smplh.npz").is_file():
+        pytest.skip(f"real AMASS sample not found at {AMASS_SAMPLE_DIR}")
+    return AMASS_SAMPLE_DIR
 
 
 @pytest.fixture
