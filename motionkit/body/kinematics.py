@@ -16,7 +16,17 @@ from ..rotations import axis_angle_to_quat, quat_to_matrix
 from ..util import valid_finite
 from .rest import SMPL_MALE_REST_JOINTS, SMPL_PARENTS_24
 
-__all__ = ["forward_kinematics", "smpl_joints", "smplx_body_joints"]
+__all__ = ["forward_kinematics", "smpl_joints", "smplx_body_joints", "smplh_joints", "SMPLH_PARENTS_52"]
+
+#: SMPL-H kinematic tree (``kintree_table[0]`` of the official files): the 22
+#: SMPL body joints, then 15 left-hand joints on the left wrist (20) and 15
+#: right-hand joints on the right wrist (21), three per finger.
+SMPLH_PARENTS_52 = np.array(
+    list(SMPL_PARENTS_24[:22])
+    + [20, 22, 23, 20, 25, 26, 20, 28, 29, 20, 31, 32, 20, 34, 35]
+    + [21, 37, 38, 21, 40, 41, 21, 43, 44, 21, 46, 47, 21, 49, 50],
+    dtype=np.int64,
+)
 
 
 def _valid_parents(parents, num_joints: int) -> np.ndarray:
@@ -156,4 +166,41 @@ def smplx_body_joints(poses, *, rest_joints, parents=SMPL_PARENTS_24[:22], trans
     """
     return forward_kinematics(
         _poses_as_axis_angle(poses, 22, "poses"), rest_joints=rest_joints, parents=parents, translation=translation
+    )
+
+
+def smplh_joints(poses, *, rest_joints, parents=SMPLH_PARENTS_52, translation=None, num_joints: int = 52) -> np.ndarray:
+    """The joints of an SMPL-H pose sequence (AMASS's body model).
+
+    Parameters
+    ----------
+    poses : array_like, shape (T, 156) or (T, 52, 3)
+        SMPL-H axis-angle poses (radians): ``[0:3]`` root orientation,
+        ``[3:66]`` the 21 body joints, ``[66:156]`` the 30 hand joints
+        (left hand first), the layout of AMASS ``poses``.
+    rest_joints : array_like, shape (52, 3)
+        Rest joints for the subject's shape, e.g.
+        ``load_body_model(".../male/model.npz").rest_joints(betas[:10])``.
+    parents : array_like of int, shape (52,)
+        Kinematic tree; default :data:`SMPLH_PARENTS_52`.
+    translation : array_like, shape (T, 3), optional
+        AMASS ``trans`` in metres.
+    num_joints : int
+        Compute only the first ``num_joints`` joints (22 = the body, which the
+        hands cannot move; 52 = all).
+
+    Returns
+    -------
+    np.ndarray, shape (T, num_joints, 3), float64
+        The same positions as ``human_body_prior``'s ``BodyModel(...).Jtr``
+        and ``smplx.SMPLH(...).joints[:, :52]`` (joints do not depend on
+        skinning, pose blend shapes or DMPLs).
+    """
+    if not 1 <= num_joints <= 52:
+        raise ParameterError(f"num_joints must be in 1..52, got {num_joints}")
+    return forward_kinematics(
+        _poses_as_axis_angle(poses, 52, "poses")[:, :num_joints],
+        rest_joints=rest_joints,
+        parents=np.asarray(parents)[:num_joints],
+        translation=translation,
     )

@@ -626,13 +626,15 @@ def run_conversion(conversion: Conversion, *, jobs: int = 1, overwrite: bool = F
         save_text(out / f"{split}.txt", "".join(i + "\n" for i in split_ids[split]))
     save_text(out / "train_val.txt", "".join(i + "\n" for i in split_ids["train"] + split_ids["val"]))
     save_text(out / "all.txt", "".join(row["id"] + "\n" for row in ok_rows))
-    stats_split = "train" if split_ids["train"] else "all"
-    stats_ids = split_ids["train"] if split_ids["train"] else [row["id"] for row in ok_rows]
+    # HumanML3D's own statistics cover the whole folder (context "statistics_from": "all").
+    stats_split = "train" if split_ids["train"] and conversion.context.get("statistics_from") != "all" else "all"
+    stats_ids = split_ids["train"] if stats_split == "train" else [row["id"] for row in ok_rows]
     if stats_ids:
         from ..features import mean_std
 
-        arrays = [load_npy(out / "new_joint_vecs" / f"{i}.npy") for i in stats_ids]
-        mean, std = mean_std(arrays)
+        paths = [out / "new_joint_vecs" / f"{i}.npy" for i in stats_ids]
+        statistics = conversion.context.get("statistics")  # a streaming (paths) -> (mean, std)
+        mean, std = statistics(paths) if statistics else mean_std([load_npy(p) for p in paths])
         save_npy(out / "Mean.npy", np.asarray(mean, dtype=np.float32))
         save_npy(out / "Std.npy", np.asarray(std, dtype=np.float32))
     _write_csv(out / "index.csv", INDEX_COLUMNS, rows)

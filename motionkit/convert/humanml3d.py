@@ -1,0 +1,373 @@
+"""HumanML3D itself: AMASS SMPL-H + HumanAct12 + ``index.csv`` -> the HumanML3D folder.
+
+Reproduces EricGuo5513/HumanML3D's three notebooks (data_formats.md §4.1, §5,
+§5.5) with every quirk on by default and one option to fix each:
+
+==========================================  ==========================  ==============================
+reference behaviour (default)               option                      fixed behaviour
+==========================================  ==========================  ==============================
+``poses[::int(fps / 20)]`` (59.94 FPS ->    ``fix_downsampling``        20 FPS by time (linear); the
+29.97 FPS, 250 -> 20.8, labelled 20)                                    same time windows are cut
+male model only for the str ``'male'``      ``fix_gender``              bytes decoded; ``neutral`` used
+(bytes ``b'male'``, ``neutral`` -> female)
+scrambled finger pairs when mirroring 52    ``hands="fixed"``           finger k <-> finger k
+==========================================  ==========================  ==============================
+
+Kept as the reference has them (they define the dataset, not bugs):
+sub-dataset trims at 20 FPS before the crop (``Eyes_Japan_Dataset`` and
+``MPI_HDM05`` 3 s, ``TotalCapture`` and ``MPI_Limits`` 1 s, ``Transitions_mocap``
+0.5 s, matched as substrings of ``source_path``), ``data[start_frame:end_frame]``
+from ``index.csv`` (HumanAct12 rows are not cropped), ``p @ [[1,0,0],[0,0,1],
+[0,1,0]]`` then ``x *= -1`` (AMASS only), mirror copies ``M{name}``, statistics
+over every clip of the folder (test split included) leaving out NaN clips.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..exceptions import MotionkitError
+from ..features.mirror import mirror_caption_lines, mirror_joints, mirror_name
+from .amass import SmplhModels, amass_joints, model_gender, read_amass
+from .runner import Conversion, InputError, Sequence, sha256_file
+
+__all__ = ["REFERENCE_TRIMS", "IndexRow", "read_index_csv", "reference_trim_frames", "clip_source_frames",
+           "amass_clip", "humanact12_clip", "load_humanml3d_motion", "humanml3d_conversion", "resolve_source", "streamed_mean_std",
+           "HUMANML3D_FPS"]
+
+HUMANML3D_FPS = 20
+#: Seconds cut from the start of every AMASS clip whose ``source_path``
+#: contains the name (``raw_pose_processing.ipynb``); all matches apply.
+REFERENCE_TRIMS = (("Eyes_Japan_Dataset", 3.0), ("MPI_HDM05", 3.0), ("TotalCapture", 1.0),
+                   ("MPI_Limits", 1.0), ("Transitions_mocap", 0.5))
+_INDEX_COLUMNS = ("source_path", "start_frame", "end_frame", "new_name")
+_MAX_TEXT_BYTES = 1 << 20
+
+
+@dataclass(frozen=True)
+class IndexRow:
+    """One row of HumanML3D's ``index.csv`` (frames at 20 FPS, after the trims)."""
+
+    line: int
+    source_path: str
+    start_frame: int
+    end_frame: int
+    name: str
+
+    @property
+    def is_humanact12(self) -> bool:
+        return "humanact12" in self.source_path
+
+
+def read_index_csv(path) -> list:
+    """Rows of ``index.csv`` (``source_path,start_frame,end_frame,new_name``).
+
+    Raises
+    ------
+    motionkit.MotionkitError
+        Missing columns, a frame that is not an integer, an unsafe or
+        duplicated ``new_name``.
+    """
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as error:
+        raise MotionkitError(f"cannot read the index {path}: {error}") from None
+    reader = csv.DictReader(io.StringIO(text))
+    missing = [c for c in _INDEX_COLUMNS if c not in (reader.fieldnames or ())]
+    if missing:
+        raise MotionkitError(f"{path}: expected columns {','.join(_INDEX_COLUMNS)}, missing {', '.join(missing)}")
+    rows, seen = [], set()
+    for line, record in enumerate(reader, start=2):
+        name = (record["new_name"] or "").strip()
+        name = name[:-4] if name.endswith(".npy") else name
+        if not name or "/" in name or "\\" in name or name.startswith(".") or name in seen:
+            raise MotionkitError(f"{path} line {line}: bad or duplicated new_name {record['new_name']!r}")
+        try:
+            start, end = int(record["start_frame"]), int(record["end_frame"])
+        except (TypeError, ValueError):
+            raise MotionkitError(f"{path} line {line}: start_frame/end_frame must be integers") from None
+        seen.add(name)
+        rows.append(IndexRow(line, record["source_path"].strip(), start, end, name))
+    return rows
+
+
+def reference_trim_frames(source_path: str, fps: float = HUMANML3D_FPS) -> int:
+    """20-FPS frames the reference cuts from the start (``int(seconds * fps)`` per match)."""
+    return sum(int(seconds * fps) for name, seconds in REFERENCE_TRIMS if name in source_path)
+
+
+def _crop_bounds(row: IndexRow, length: int, path: str):
+    start = row.start_frame + length if row.start_frame < 0 else row.start_frame
+    end = row.end_frame + length if row.end_frame < 0 else row.end_frame
+    if not 0 <= start < end <= length:
+        raise InputError(
+            f"{path}: index.csv line {row.line} ({row.name}) crops frames {row.start_frame}:{row.end_frame} "
+            f"but the source has {length} frames at 20 FPS after the trim"
+        )
+    return start, end
+
+
+def clip_source_frames(row: IndexRow, num_frames: int, fps: float, *, fix_downsampling: bool, path: str = ""):
+    """Which source instants a clip keeps.
+
+    Returns
+    -------
+    np.ndarray
+        Reference (``fix_downsampling=False``): integer source frame indices
+        ``arange(0, T, int(fps / 20))[trim + start : trim + end]``.
+        Fixed: float source frame positions of the 20-FPS instants that cover
+        the same time window (``(trim + start) * step / fps`` s to
+        ``(trim + end) * step / fps`` s), for linear interpolation.
+    """
+    step = int(fps / HUMANML3D_FPS)
+    if step < 1:
+        raise InputError(f"{path}: frame rate {fps:g} FPS is below 20 FPS (the reference's int(fps / 20) is 0)")
+    trim = reference_trim_frames(row.source_path)
+    kept = np.arange(0, num_frames, step)
+    start, end = _crop_bounds(row, len(kept) - trim, path)
+    if not fix_downsampling:
+        return kept[trim + start: trim + end]
+    seconds_start, seconds_end = (trim + start) * step / fps, (trim + end) * step / fps
+    count = int(round((seconds_end - seconds_start) * HUMANML3D_FPS))
+    positions = (seconds_start + np.arange(count) / HUMANML3D_FPS) * fps
+    return positions[positions <= num_frames - 1]
+
+
+def _interpolated_joints(motion, model, positions: np.ndarray, num_joints: int) -> np.ndarray:
+    from scipy.interpolate import interp1d
+
+    needed = np.arange(int(np.floor(positions[0])), min(int(np.ceil(positions[-1])) + 1, len(motion.poses)))
+    joints = amass_joints(motion, model, frames=needed, num_joints=num_joints)
+    if len(needed) == 1:
+        return joints
+    return interp1d(needed.astype(np.float64), joints, axis=0, assume_sorted=True)(positions)
+
+
+def amass_clip(motion, model, row: IndexRow, *, fix_downsampling: bool = False, num_joints: int = 52,
+               path: str = "") -> np.ndarray:
+    """One HumanML3D clip of an AMASS motion: joints (T, num_joints, 3), y-up, 20 FPS, ``x *= -1`` applied.
+
+    Equal to the reference's ``joints/{new_name}.npy`` (before ``[:, :22]``).
+    """
+    frames = clip_source_frames(row, len(motion.poses), motion.fps, fix_downsampling=fix_downsampling, path=path)
+    if len(frames) < 2:
+        raise InputError(f"{path}: index.csv line {row.line} ({row.name}) keeps {len(frames)} frame(s); need 2")
+    if fix_downsampling:
+        joints = _interpolated_joints(motion, model, frames, num_joints)
+    else:
+        joints = amass_joints(motion, model, frames=frames, num_joints=num_joints)
+    joints[..., 0] *= -1  # with the (x, z, y) swap: a proper rotation z-up -> y-up
+    return joints
+
+
+def humanact12_clip(raw: bytes, *, path: str = "") -> np.ndarray:
+    """A HumanAct12 joint file as the reference takes it: (T, J, 3), y-up, 20 FPS, no crop, no flip."""
+    from numpy.lib import format as npy_format
+
+    buffer = io.BytesIO(raw)
+    try:
+        version = npy_format.read_magic(buffer)
+        header = npy_format.read_array_header_1_0 if version == (1, 0) else npy_format.read_array_header_2_0
+        shape, _, dtype = header(buffer)
+        if dtype.kind != "f" or len(shape) != 3 or shape[1] < 22 or shape[2] != 3:
+            raise InputError(f"{path}: expected float joints (T, J >= 22, 3), got {dtype} {shape}")
+        buffer.seek(0)
+        joints = np.load(buffer, allow_pickle=False)
+    except InputError:
+        raise
+    except Exception as error:
+        raise InputError(f"{path}: not a readable .npy file ({type(error).__name__}: {error})") from None
+    if not np.all(np.isfinite(joints)):
+        raise InputError(f"{path}: joints contain NaN or inf values")
+    return np.asarray(joints, dtype=np.float64)
+
+
+def _read_captions(path) -> list:
+    path = Path(path)
+    if not path.is_file() or path.is_symlink():
+        raise InputError(f"missing caption file {path}")
+    with open(path, "rb") as handle:
+        data = handle.read(_MAX_TEXT_BYTES + 1)
+    if len(data) > _MAX_TEXT_BYTES:
+        raise InputError(f"{path}: caption file larger than {_MAX_TEXT_BYTES} bytes")
+    try:
+        return [line.rstrip("\r") for line in data.decode("utf-8").split("\n") if line.strip()]
+    except UnicodeDecodeError:
+        raise InputError(f"{path}: captions are not UTF-8") from None
+
+
+def _captions(extra: dict) -> list:
+    if extra["mirror"] and extra.get("mirror_text") and Path(extra["mirror_text"]).is_file():
+        return _read_captions(extra["mirror_text"])  # HumanML3D ships M*.txt itself
+    lines = _read_captions(extra["text"])
+    return mirror_caption_lines(lines) if extra["mirror"] else lines
+
+
+def load_humanml3d_motion(sequence, raw: bytes, context: dict):
+    """The runner's ``load_motion`` for one clip (or its mirror ``M{name}``)."""
+    extra = sequence.extra
+    row = extra["row"]
+    if row.is_humanact12:
+        joints = humanact12_clip(raw, path=sequence.input_name)
+    else:
+        motion = read_amass(raw, path=sequence.input_name)
+        gender = model_gender(motion.gender, rule="fixed" if context["fix_gender"] else "humanml3d")
+        model = context["models"].get(gender)
+        joints = amass_clip(motion, model, row, fix_downsampling=context["fix_downsampling"],
+                            num_joints=52 if context["raw_joints"] else 22, path=sequence.input_name)
+    if extra["mirror"]:
+        joints = mirror_joints(joints, hands=context["hands"])
+    extras = {"joints": joints} if context["raw_joints"] else {}
+    return joints, float(HUMANML3D_FPS), extras, _captions(extra)
+
+
+def resolve_source(source_path: str, *, amass: Path, humanact12: Path | None):
+    """The input file of an ``index.csv`` ``source_path`` (``./pose_data/...npy``).
+
+    AMASS rows map to ``AMASS_ROOT/<sub-dataset>/<subject>/<name>.npz``;
+    HumanAct12 rows (``./pose_data/humanact12/humanact12/X.npy``) to
+    ``HUMANACT12_DIR/X.npy`` (or ``HUMANACT12_DIR/humanact12/X.npy``).
+    Returns ``(path or None, relative input name)``.
+    """
+    relative = source_path.replace("\\", "/")
+    for prefix in ("./", "pose_data/"):
+        relative = relative[len(prefix):] if relative.startswith(prefix) else relative
+    parts = [part for part in relative.split("/") if part not in ("", ".")]
+    if not parts or ".." in parts:
+        return None, relative
+    if parts[0] == "humanact12":
+        if humanact12 is None:
+            return None, relative
+        tail = parts[2:] if len(parts) > 2 and parts[1] == "humanact12" else parts[1:]
+        for candidate in (humanact12.joinpath(*tail), humanact12.joinpath("humanact12", *tail)):
+            if candidate.is_file():
+                return candidate, "humanact12/" + "/".join(tail)
+        return None, "humanact12/" + "/".join(tail)
+    stem = parts[-1][:-4] if parts[-1].endswith(".npy") else parts[-1]
+    candidate = amass.joinpath(*parts[:-1], stem + ".npz")
+    return (candidate if candidate.is_file() else None), "/".join(parts[:-1] + [stem + ".npz"])
+
+
+def _read_splits(splits: Path | None) -> tuple:
+    membership, inputs, warnings = {}, {}, []
+    for split in ("train", "val", "test"):
+        path = None if splits is None else splits / f"{split}.txt"
+        if path is None or not path.is_file():
+            warnings.append(f"no {split}.txt in {splits}: its clips get no split")
+            continue
+        for line in path.read_text(encoding="utf-8").split():
+            membership.setdefault(line.strip(), split)
+        inputs[f"splits/{split}.txt"] = sha256_file(path)
+    return membership, inputs, warnings
+
+
+def _row_sequences(row: IndexRow, dirs: dict, membership: dict, mirror: bool) -> list:
+    path, relative = resolve_source(row.source_path, amass=dirs["amass"], humanact12=dirs["humanact12"])
+    text = dirs["texts"] / f"{row.name}.txt"
+    mirror_text = dirs["texts"] / f"{mirror_name(row.name)}.txt"
+    error = None if path is not None else (
+        f"index.csv line {row.line} ({row.name}): source {row.source_path} not found "
+        f"(looked for {relative} under {dirs['humanact12'] if row.is_humanact12 else dirs['amass']})")
+    sequences = []
+    for is_mirror in (False, True) if mirror else (False,):
+        name = mirror_name(row.name) if is_mirror else row.name
+        sequences.append(Sequence(
+            seq_id=name, input_path=str(path or ""), input_name=relative, split=membership.get(name, ""),
+            extra={"row": row, "mirror": is_mirror, "text": str(text), "mirror_text": str(mirror_text)},
+            error=error))
+    return sequences
+
+
+def humanml3d_conversion(out, *, amass, index, texts, body_models, humanact12=None, splits=None,
+                         fix_downsampling: bool = False, fix_gender: bool = False, mirror: bool = True,
+                         raw_joints: bool = False, hands: str = "humanml3d") -> Conversion:
+    """Describe the HumanML3D build for :func:`run_conversion` (see the module docstring).
+
+    Parameters
+    ----------
+    out : path
+        Output folder.
+    amass, humanact12 : path
+        AMASS root (``<sub-dataset>/<subject>/*_poses.npz``) and the HumanAct12
+        joint files (``*.npy``, (T, 24, 3), y-up, 20 FPS).
+    index, texts, splits : path
+        HumanML3D's ``index.csv``, ``texts/`` and the folder of
+        ``train/val/test.txt``.
+    body_models : path
+        SMPL-H files: ``{male,female}/model.npz`` or ``SMPLH_{MALE,FEMALE}.pkl``.
+    fix_downsampling, fix_gender, hands
+        The fixes of the module docstring (defaults reproduce the reference).
+    mirror : bool
+        Also write the mirrored copies ``M{name}`` (the reference does).
+    raw_joints : bool
+        Also write ``joints/{name}.npy``: the 52 SMPL-H joints of the clip at
+        20 FPS (the reference's intermediate ``joints/`` folder).
+    """
+    dirs = {"amass": Path(amass), "humanact12": Path(humanact12) if humanact12 else None,
+            "texts": Path(texts)}
+    for label, folder in (("AMASS", dirs["amass"]), ("texts", dirs["texts"]), ("body models", Path(body_models))):
+        if not folder.is_dir():
+            raise MotionkitError(f"the {label} folder {folder} does not exist")
+    rows = read_index_csv(index)
+    membership, inputs, warnings = _read_splits(Path(splits) if splits else None)
+    inputs["index.csv"] = sha256_file(index)
+    models = SmplhModels(body_models)
+    for gender in ("male", "female", "neutral"):
+        path = models.path(gender)
+        if path is not None:
+            inputs[f"body_models/{path.relative_to(models.folder).as_posix()}"] = sha256_file(path)
+    sequences = [seq for row in rows for seq in _row_sequences(row, dirs, membership, mirror)]
+    for row in rows:
+        text = dirs["texts"] / f"{row.name}.txt"
+        if text.is_file():
+            inputs[f"texts/{row.name}.txt"] = sha256_file(text)
+    options = {"fix_downsampling": bool(fix_downsampling), "fix_gender": bool(fix_gender), "mirror": bool(mirror),
+               "raw_joints": bool(raw_joints), "hands": hands, "resample": "stride"}
+    context = {"models": models, "fix_downsampling": bool(fix_downsampling), "fix_gender": bool(fix_gender),
+               "raw_joints": bool(raw_joints), "hands": hands, "statistics_from": "all",
+               "statistics": streamed_mean_std,
+               "layout_extra": {"joints": "(T, 52, 3) float32 SMPL-H joints at 20 FPS (--raw-joints)"}}
+    folders = tuple(p for p in (dirs["amass"], dirs["humanact12"], dirs["texts"], Path(body_models)) if p)
+    return Conversion(source="humanml3d", root=dirs["amass"], out=Path(out), sequences=sequences, tracks={},
+                      options=options, load_motion=load_humanml3d_motion, context=context, inputs=inputs,
+                      input_folders=folders, warnings=warnings)
+
+
+def streamed_mean_std(paths):
+    """``cal_mean_variance``'s Mean/Std over ``.npy`` files, one file in memory at a time.
+
+    Same rule as :func:`motionkit.features.mean_std` (files with NaN left
+    out, each channel group's Std replaced by its mean), accumulated in
+    float64 about the first file's mean (no cancellation), returned as float32.
+    """
+    from ..features.layout import HML263_LAYOUT
+    from ..io import load_npy
+
+    count, shift, total, squares = 0, None, None, None
+    for path in paths:
+        data = load_npy(path)
+        if data.ndim != 2 or data.shape[1] != 263:
+            raise MotionkitError(f"{path}: expected (T, 263) features, got {data.shape}")
+        if np.isnan(data).any():
+            continue
+        data = data.astype(np.float64)
+        if shift is None:
+            shift = data.mean(axis=0)
+            total, squares = np.zeros(263), np.zeros(263)
+        centred = data - shift
+        total += centred.sum(axis=0)
+        squares += np.einsum("ij,ij->j", centred, centred)
+        count += len(data)
+    if count == 0:
+        raise MotionkitError("no feature file without NaN for the statistics")
+    mean_centred = total / count
+    std = np.sqrt(np.maximum(squares / count - mean_centred**2, 0.0))
+    for group in HML263_LAYOUT.values():
+        std[group] = std[group].mean()
+    return (shift + mean_centred).astype(np.float32), std.astype(np.float32)

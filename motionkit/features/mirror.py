@@ -1,0 +1,136 @@
+"""Left/right mirroring of joint positions, 263-dim features and captions.
+
+Reproduces HumanML3D's mirror augmentation (``raw_pose_processing.ipynb``,
+``swap_left_right``; data_formats.md §4.1): negate x, then exchange the left
+and right joints.  The mirrored copy of clip ``{name}`` is ``M{name}``.
+
+The reference pairs the hand joints of 52-joint SMPL-H data in a scrambled
+order (its left index finger 22-24 is exchanged with the right *little*
+finger 43-45, its left thumb 34-36 with the right *ring* finger 46-48, ...);
+``hands="humanml3d"`` (default) keeps that, ``hands="fixed"`` pairs each
+finger with the same finger of the other hand.  Only files with all 52 joints
+are affected: the 22 body joints (every HumanML3D output) are paired
+correctly in both.
+"""
+
+from __future__ import annotations
+
+import re
+from typing import Literal
+
+import numpy as np
+
+from ..exceptions import ParameterError
+from ..skeleton import HML_LEFT_RIGHT_PAIRS
+
+__all__ = ["mirror_joints", "mirror_hml263", "mirror_caption", "mirror_caption_lines", "mirror_name",
+           "REFERENCE_HAND_PAIRS", "SMPLH_HAND_PAIRS"]
+
+#: Hand joint pairs exchanged by the reference (``left_hand_chain[i]`` <->
+#: ``right_hand_chain[i]``), scrambled fingers included.
+REFERENCE_HAND_PAIRS = tuple(zip(
+    (22, 23, 24, 34, 35, 36, 25, 26, 27, 31, 32, 33, 28, 29, 30),
+    (43, 44, 45, 46, 47, 48, 40, 41, 42, 37, 38, 39, 49, 50, 51),
+))
+#: Same finger, same segment: SMPL-H left hand 22..36 <-> right hand 37..51.
+SMPLH_HAND_PAIRS = tuple((22 + k, 37 + k) for k in range(15))
+#: SMPL's 24-joint hands (22 = left hand, 23 = right hand).
+_SMPL_HAND_PAIRS = ((22, 23),)
+
+
+def _permutation(num_joints: int, hands: str) -> np.ndarray:
+    pairs = list(HML_LEFT_RIGHT_PAIRS)
+    if num_joints > 24:
+        pairs += REFERENCE_HAND_PAIRS if hands == "humanml3d" else SMPLH_HAND_PAIRS
+    elif num_joints >= 24 and hands == "fixed":
+        pairs += _SMPL_HAND_PAIRS  # the reference leaves 24-joint hands unswapped
+    order = np.arange(num_joints)
+    for left, right in pairs:
+        if max(left, right) < num_joints:
+            order[left], order[right] = right, left
+    return order
+
+
+def mirror_joints(joints, *, hands: Literal["humanml3d", "fixed"] = "humanml3d") -> np.ndarray:
+    """Mirror a motion through the body's sagittal plane (x -> -x, left <-> right).
+
+    Parameters
+    ----------
+    joints : array_like, shape (T, J, 3), J in {22, 24, 52} (any J >= 22)
+        Joint positions, SMPL / SMPL-H order, x = the body's lateral axis
+        (HumanML3D's y-up frame).
+    hands : {"humanml3d", "fixed"}
+        Hand joint pairing for J > 24 (see the module docstring).
+
+    Returns
+    -------
+    np.ndarray, shape (T, J, 3), same dtype
+        ``swap_left_right(joints)`` of the reference for ``hands="humanml3d"``.
+    """
+    if hands not in ("humanml3d", "fixed"):
+        raise ParameterError(f"hands must be 'humanml3d' or 'fixed', got {hands!r}")
+    joints = np.asarray(joints)
+    if joints.ndim != 3 or joints.shape[2] != 3 or joints.shape[1] < 22:
+        raise ParameterError(f"joints must have shape (T, J >= 22, 3), got {joints.shape}")
+    mirrored = joints[:, _permutation(joints.shape[1], hands)]  # a copy (fancy indexing)
+    mirrored[..., 0] *= -1
+    return mirrored
+
+
+def mirror_hml263(features, *, variant: Literal["humanml3d", "fixed"] = "humanml3d") -> np.ndarray:
+    """263-dim features of the mirrored motion.
+
+    Decoded to joints (:func:`hml263_to_joints`), mirrored, re-encoded
+    (:func:`joints_to_hml263`): the features are those the converter computes
+    for a mirrored copy from the clip's 22 joints.  (A pure sign/permutation
+    map of the 263 numbers would keep the target skeleton's left bone lengths
+    on the right side; re-encoding puts the target skeleton back.)
+
+    Parameters
+    ----------
+    features : array_like, shape (T, 263)
+    variant : {"humanml3d", "fixed"}
+        Feature variant of the input (and of the output).
+
+    Returns
+    -------
+    np.ndarray, shape (T - 1, 263), float32
+        One frame shorter, like every joints -> 263 conversion.
+    """
+    from .humanml3d import hml263_to_joints, joints_to_hml263
+
+    joints = hml263_to_joints(features, variant=variant)
+    return np.asarray(joints_to_hml263(mirror_joints(joints), variant=variant), dtype=np.float32)
+
+
+_SWAPS = {"left": "right", "right": "left", "clockwise": "counterclockwise",
+          "counterclockwise": "clockwise", "anticlockwise": "clockwise"}
+_WORD = re.compile(r"\b(left|right|counterclockwise|anticlockwise|clockwise)\b", re.IGNORECASE)
+
+
+def _swap_word(match: re.Match) -> str:
+    word = match.group(0)
+    swapped = _SWAPS[word.lower()]
+    if word.isupper():
+        return swapped.upper()
+    return swapped.capitalize() if word[0].isupper() else swapped
+
+
+def mirror_caption(text: str) -> str:
+    """Exchange the words left/right (and clockwise/counterclockwise) in a caption.
+
+    Whole words only, case kept: ``"turns Left"`` -> ``"turns Right"``;
+    ``"leftover"`` is untouched.  Works on HumanML3D caption lines
+    (``caption#word/POS ...#start#end``) as well: the tokens are words too.
+    """
+    return _WORD.sub(_swap_word, text)
+
+
+def mirror_caption_lines(lines) -> list:
+    """:func:`mirror_caption` of each line."""
+    return [mirror_caption(line) for line in lines]
+
+
+def mirror_name(name: str) -> str:
+    """Output name of a mirrored copy: ``"000021"`` -> ``"M000021"`` (HumanML3D's rule)."""
+    return "M" + name
