@@ -23,8 +23,10 @@ def cli() -> None:
 def _register() -> None:
     # Imported here so that ``motionkit --help`` lists every command while each
     # module stays independent of the others.
-    from . import convert_cmd, demo_cmd, eval_cmd, features_cmd
+    from . import convert_cmd, demo_cmd, eval_cmd, features_cmd, humanml3d_cmd, mirror_cmd
 
+    features_cmd.features.add_command(mirror_cmd.mirror)
+    convert_cmd.convert.add_command(humanml3d_cmd.convert_humanml3d)
     cli.add_command(features_cmd.features)
     cli.add_command(convert_cmd.convert)
     cli.add_command(eval_cmd.eval_command)

@@ -77,30 +77,58 @@ def mirror_joints(joints, *, hands: Literal["humanml3d", "fixed"] = "humanml3d")
     return mirrored
 
 
-def mirror_hml263(features, *, variant: Literal["humanml3d", "fixed"] = "humanml3d") -> np.ndarray:
-    """263-dim features of the mirrored motion.
+def mirror_hml263(features) -> np.ndarray:
+    """263-dim features of the mirrored motion, in closed form (no decoding).
 
-    Decoded to joints (:func:`hml263_to_joints`), mirrored, re-encoded
-    (:func:`joints_to_hml263`): the features are those the converter computes
-    for a mirrored copy from the clip's 22 joints.  (A pure sign/permutation
-    map of the 263 numbers would keep the target skeleton's left bone lengths
-    on the right side; re-encoding puts the target skeleton back.)
+    Every channel group maps by a sign flip and the left/right permutation:
+    root yaw velocity ``-``, root velocity ``(-x, z)``, height kept, the RIC
+    positions and local velocities ``x -> -x`` with joints exchanged, each 6D
+    rotation (the first two columns of ``R``) becomes those of ``S R S``
+    (``S = diag(-1, 1, 1)``): ``(x, -y, -z), (-x, y, z)``, and the left/right
+    foot contacts exchanged.  Mirroring twice gives the input back exactly,
+    and :func:`hml263_to_joints` of the result is :func:`mirror_joints` of the
+    decoded joints.
+
+    The reference computes ``M{name}`` from mirrored *raw* joints instead, so
+    its retargeting puts the target skeleton's right bone lengths on the
+    mirrored right side and scales the root by the other leg; this map keeps
+    the clip's own bones (measured differences in docs/converters.md).  The
+    converter mirrors joints, as the reference does; this function is for
+    folders that only hold features.
 
     Parameters
     ----------
-    features : array_like, shape (T, 263)
-    variant : {"humanml3d", "fixed"}
-        Feature variant of the input (and of the output).
+    features : array_like, shape (..., T, 263)
 
     Returns
     -------
-    np.ndarray, shape (T - 1, 263), float32
-        One frame shorter, like every joints -> 263 conversion.
+    np.ndarray, same shape and dtype
     """
-    from .humanml3d import hml263_to_joints, joints_to_hml263
+    from .layout import (FOOT_CONTACTS, LOCAL_VELOCITIES, RIC_POSITIONS, ROOT_LINEAR_VELOCITY,
+                         ROOT_ROT_VELOCITY, ROTATIONS_6D)
 
-    joints = hml263_to_joints(features, variant=variant)
-    return np.asarray(joints_to_hml263(mirror_joints(joints), variant=variant), dtype=np.float32)
+    features = np.asarray(features)
+    if features.ndim < 2 or features.shape[-1] != 263:
+        raise ParameterError(f"features must have shape (T, 263), got {features.shape}")
+    lead = features.shape[:-1]
+    order = _permutation(22, "humanml3d")
+    out = features.copy()
+    out[..., ROOT_ROT_VELOCITY] *= -1
+    out[..., ROOT_LINEAR_VELOCITY.start] *= -1
+    ric = features[..., RIC_POSITIONS].reshape(*lead, 21, 3)[..., order[1:] - 1, :] * _NEGATE_X
+    rot = features[..., ROTATIONS_6D].reshape(*lead, 21, 2, 3)[..., order[1:] - 1, :, :] * _MIRROR_6D
+    velocity = features[..., LOCAL_VELOCITIES].reshape(*lead, 22, 3)[..., order, :] * _NEGATE_X
+    out[..., RIC_POSITIONS] = ric.reshape(*lead, 63)
+    out[..., ROTATIONS_6D] = rot.reshape(*lead, 126)
+    out[..., LOCAL_VELOCITIES] = velocity.reshape(*lead, 66)
+    contacts = features[..., FOOT_CONTACTS]  # (left ankle, left toe, right ankle, right toe)
+    out[..., FOOT_CONTACTS] = contacts[..., [2, 3, 0, 1]]
+    return out
+
+
+_NEGATE_X = np.array([-1.0, 1.0, 1.0])
+#: Columns 0 and 1 of ``S R S`` from those of ``R``, ``S = diag(-1, 1, 1)``.
+_MIRROR_6D = np.array([[1.0, -1.0, -1.0], [-1.0, 1.0, 1.0]])
 
 
 _SWAPS = {"left": "right", "right": "left", "clockwise": "counterclockwise",
