@@ -2,7 +2,7 @@
 
     python benchmarks/bench_convert.py [--jobs 2] [--workdir /tmp/motionkit-bench] [--scale 1.0]
 
-The corpus (seeded SMPL dances + click-track music, ``motionkit.convert.demo``)
+The corpus (seeded SMPL dances + click-track music, ``motionkit.synthetic``)
 is written once to WORKDIR/aist and reused; the conversion goes to a fresh
 WORKDIR/out each run.  Reported: corpus generation time (not part of the
 conversion), the conversion wall time split into audio and motion stages, the
@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from motionkit.convert.aistpp import aist_conversion
-from motionkit.convert.demo import make_aist_corpus
+from motionkit.synthetic import make_aist_corpus
 from motionkit.convert.runner import run_conversion
 from motionkit.convert.texts import AIST_GENRES
 
@@ -96,20 +96,20 @@ def main(argv=None) -> int:
     started = time.perf_counter()
     summary = run_conversion(aist_conversion(corpus, out), jobs=args.jobs, progress=Timed)
     wall = time.perf_counter() - started
-    counts = summary["counts"]
+    counts = summary.counts
     print(f"conversion (--jobs {args.jobs}): {wall:.1f} s wall "
           f"(audio {stages.get('audio tracks', 0):.1f} s, motions {stages.get('sequences', 0):.1f} s, "
           f"index/stats/manifest {wall - sum(stages.values()):.1f} s); "
-          f"{counts['ok']} ok, {counts['failed']} failed, {counts['ignored']} ignored")
-    print(f"throughput: {counts['ok'] / wall:.1f} sequences/s, {frames / wall / 1e3:.1f} k frames (60 FPS)/s")
+          f"{counts.ok} ok, {counts.failed} failed, {counts.ignored} ignored")
+    print(f"throughput: {counts.ok / wall:.1f} sequences/s, {frames / wall / 1e3:.1f} k frames (60 FPS)/s")
     print("reference for scale: HumanML3D motion_representation ~24 files/s for the 263-dim features alone "
           "(its log in EricGuo5513/HumanML3D#122; not measured here)")
     started = time.perf_counter()
     rerun = run_conversion(aist_conversion(corpus, out), jobs=args.jobs)
-    print(f"rerun (everything resumed: {rerun['resumed']}): {time.perf_counter() - started:.1f} s")
+    print(f"rerun (everything resumed: {rerun.resumed}): {time.perf_counter() - started:.1f} s")
     goal = 60.0 * args.scale
     print(f"goal: under {goal:.0f} s -> {'met' if wall < goal else 'NOT met'}")
-    return 0 if not summary["errors"] else 1
+    return 0 if not summary.errors else 1
 
 
 if __name__ == "__main__":

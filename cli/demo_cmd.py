@@ -6,7 +6,6 @@ Runs on a fresh machine with no model files and no network.
 from __future__ import annotations
 
 import json
-import os
 import shutil
 import tempfile
 from pathlib import Path
@@ -26,9 +25,9 @@ def demo(workdir, sequences, seed, jobs) -> None:
     """Make a few seeded SMPL dances with click-track music, convert them, summarise."""
     import numpy as np
 
-    from motionkit.convert.aistpp import aist_conversion
-    from motionkit.convert.demo import make_aist_corpus
-    from motionkit.convert.runner import run_conversion
+    from motionkit.convert import aist_conversion, run_conversion
+    from motionkit.convert.pool import default_jobs
+    from motionkit.synthetic import make_aist_corpus
 
     from .convert_cmd import fail_on_errors, report_summary
 
@@ -49,7 +48,7 @@ def demo(workdir, sequences, seed, jobs) -> None:
         make_aist_corpus(corpus, durations=durations, seed=seed)
         stamp_path.write_text(json.dumps(stamp), encoding="utf-8")
     click.echo(f"synthetic AIST++ corpus: {corpus} ({sequences} dances, click-track music)", err=True)
-    jobs = jobs or max(1, min(4, os.cpu_count() or 1))
+    jobs = jobs or min(4, default_jobs())
     summary = run_conversion(aist_conversion(corpus, out), jobs=jobs)
     report_summary(summary, source="aist++ (demo)")
 

@@ -16,7 +16,6 @@ from pathlib import Path
 
 import click
 
-from motionkit import MotionkitError
 from motionkit.report import render
 
 DANCE_CHOICES = ("bas", "fid_k", "fid_g", "div_k", "div_g", "pfc", "all")
@@ -129,13 +128,10 @@ def eval_command(metrics, pred, gt, music, fps, protocol, input_kind, gt_split, 
         raise click.ClickException("choose either dance metrics or text-to-motion metrics, not both in one call")
     if embeddings is not None and pred is not None:
         raise click.ClickException("give either --embeddings (text-to-motion) or --pred (dance), not both")
-    try:
-        if t2m_chosen or (embeddings is not None and not dance_chosen):
-            result = _t2m(embeddings, t2m_chosen, seed, replications)
-        else:
-            if "all" in dance_chosen:
-                dance_chosen = ["all"]
-            result = _dance(dance_chosen, pred, gt, music, fps, protocol, input_kind, gt_split)
-    except MotionkitError as error:
-        raise click.ClickException(str(error)) from None
+    if t2m_chosen or (embeddings is not None and not dance_chosen):
+        result = _t2m(embeddings, t2m_chosen, seed, replications)
+    else:
+        if "all" in dance_chosen:
+            dance_chosen = ["all"]
+        result = _dance(dance_chosen, pred, gt, music, fps, protocol, input_kind, gt_split)
     click.echo(render(result, fmt))

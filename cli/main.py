@@ -11,10 +11,10 @@ import click
 
 from motionkit import __version__
 
-from .entry import run_entry_point
+from .entry import MotionkitGroup, run_entry_point
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.group(cls=MotionkitGroup, context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(__version__, prog_name="motionkit")
 def cli() -> None:
     """motionkit: motion datasets to HumanML3D arrays, and motion metrics."""

@@ -143,3 +143,59 @@ def as_random_source(rng):
         "rng must be None, a numpy.random.Generator, a numpy.random.RandomState or an int seed, "
         f"got {rng!r}"
     )
+
+
+def valid_int(value, *, name: str, minimum: int = 1, allow_none: bool = False):
+    """Check an integer option (``bool`` is refused: ``True`` is not a count).
+
+    >>> valid_int(3, name="jobs")
+    3
+    >>> valid_int(True, name="jobs")
+    Traceback (most recent call last):
+    ...
+    motionkit.exceptions.ParameterError: jobs must be an integer >= 1, got True
+    """
+    if value is None and allow_none:
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
+        none = " or None" if allow_none else ""
+        raise ParameterError(f"{name} must be an integer >= {minimum}{none}, got {value!r}")
+    return int(value)
+
+
+def valid_choice(value, choices, *, name: str):
+    """Check that ``value`` is one of ``choices`` (a ``Literal`` option's values).
+
+    >>> valid_choice("fact", ("bailando", "fact"), name="protocol")
+    'fact'
+    >>> valid_choice("x", ("bailando", "fact"), name="protocol")
+    Traceback (most recent call last):
+    ...
+    motionkit.exceptions.ParameterError: protocol must be one of ('bailando', 'fact'), got 'x'
+    """
+    if not isinstance(value, str) or value not in choices:
+        raise ParameterError(f"{name} must be one of {tuple(choices)}, got {value!r}")
+    return value
+
+
+def valid_numeric(array, *, name: str) -> np.ndarray:
+    """Check that ``array`` holds real numbers (integer or floating dtype; no bool, object, complex).
+
+    >>> valid_numeric(np.arange(3), name="beats").dtype.kind
+    'i'
+    """
+    array = np.asarray(array)
+    if array.dtype == bool or not (np.issubdtype(array.dtype, np.floating) or np.issubdtype(array.dtype, np.integer)):
+        raise ParameterError(f"{name} must be a numeric array, got dtype {array.dtype}")
+    return array
+
+
+def sha256_file(path) -> str:
+    """Hex SHA-256 of a file's bytes, read in 1 MiB blocks."""
+    import hashlib
+
+    digest = hashlib.sha256()
+    with open(path, "rb") as handle:
+        for block in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()

@@ -12,9 +12,10 @@ import pytest
 from click.testing import CliRunner
 
 from motionkit.body import SMPL_MALE_REST_JOINTS, SMPL_PARENTS_24
-from motionkit.convert.aistpp import aist_conversion, music_bpm, parse_sequence_name
-from motionkit.convert.audio import audio_features
-from motionkit.convert.demo import make_aist_corpus, synthesize_dance
+from motionkit.aist_names import music_tempo as music_bpm, parse_sequence_name
+from motionkit.audio import audio_features
+from motionkit.convert.aistpp import aist_conversion
+from motionkit.synthetic import make_aist_corpus, synthesize_dance
 from motionkit.convert.runner import OutputFolderError, run_conversion
 from motionkit.data import parse_caption_line
 from motionkit.features import hml263_to_joints, joints_to_hml263, mean_std
@@ -87,7 +88,7 @@ def read_index(out: Path) -> dict:
 
 
 def test_name_and_tempo_rules():
-    assert parse_sequence_name("gBR_sBM_cAll_d04_mBR0_ch01")["music_id"] == "mBR0"
+    assert parse_sequence_name("gBR_sBM_cAll_d04_mBR0_ch01").music_id == "mBR0"
     assert parse_sequence_name("not_a_name") is None
     assert music_bpm("mBR0") == 80 and music_bpm("mJB5") == 130
     assert music_bpm("mHO0") == 110 and music_bpm("mHO5") == 135
@@ -159,9 +160,9 @@ def test_texts_describe_genre_situation_and_tempo(corpus, converted):
         parsed = [parse_caption_line(line) for line in lines]
         assert all(p.whole_clip for p in parsed)
         assert all(all("/" in token for token in p.tokens) for p in parsed)
-        genre = {"gBR": "break", "gHO": "house"}[fields["genre"]]
-        situation = {"sBM": "basic", "sFM": "advanced"}[fields["situation"]]
-        bpm = music_bpm(fields["music_id"])
+        genre = {"gBR": "break", "gHO": "house"}[fields.genre]
+        situation = {"sBM": "basic", "sFM": "advanced"}[fields.situation]
+        bpm = music_bpm(fields.music_id)
         assert f"{situation} {genre} dance" in parsed[0].text
         assert f"{bpm:g} bpm" in parsed[0].text
         assert f"{bpm:g}/NUM" in parsed[0].tokens
@@ -230,7 +231,7 @@ def test_jobs_one_and_two_give_identical_output(corpus, converted, tmp_path):
     out, _ = converted
     out2 = tmp_path / "out2"
     summary = run_conversion(aist_conversion(root, out2), jobs=2)
-    assert summary["counts"]["failed"] == len(BAD_INPUTS)
+    assert summary.counts.failed == len(BAD_INPUTS)
     first, second = _tree(out), _tree(out2)
     assert first.keys() == second.keys()
     different = [name for name in first if first[name] != second[name]]
@@ -242,16 +243,16 @@ def test_interrupted_run_resumes(corpus, converted, tmp_path):
     reference, _ = converted
     out = tmp_path / "out"
     conversion = aist_conversion(root, out)
-    original = conversion.load_motion
+    original = conversion.scan.loader
     calls = []
 
-    def interrupted(sequence, raw, context):
-        calls.append(sequence.seq_id)
+    def interrupted(clip, raw):
+        calls.append(clip.seq_id)
         if len(calls) == 3:
             raise KeyboardInterrupt  # as if the user pressed Ctrl-C here
-        return original(sequence, raw, context)
+        return original(clip, raw)
 
-    conversion.load_motion = interrupted
+    conversion.scan.loader = interrupted
     with pytest.raises(KeyboardInterrupt):
         run_conversion(conversion, jobs=1)
     done = sorted(p.stem for p in (out / ".motionkit" / "done").glob("*.json"))
@@ -262,16 +263,16 @@ def test_interrupted_run_resumes(corpus, converted, tmp_path):
     damaged.write_bytes(damaged.read_bytes()[:100])
 
     summary = run_conversion(aist_conversion(root, out), jobs=1)
-    assert summary["resumed"] == 1
-    assert summary["converted"] == summary["counts"]["ok"] - 1
+    assert summary.resumed == 1
+    assert summary.converted == summary.counts.ok - 1
     first, second = _tree(reference), _tree(out)
     assert first.keys() == second.keys()
     assert [name for name in first if first[name] != second[name]] == []
 
     again = run_conversion(aist_conversion(root, out), jobs=1)
-    assert again["resumed"] == again["counts"]["ok"] and again["converted"] == 0
+    assert again.resumed == again.counts.ok and again.converted == 0
     redone = run_conversion(aist_conversion(root, out), jobs=1, overwrite=True)
-    assert redone["resumed"] == 0 and redone["converted"] == redone["counts"]["ok"]
+    assert redone.resumed == 0 and redone.converted == redone.counts.ok
 
 
 def test_refuses_foreign_output_folders_and_input_folders(corpus, tmp_path):

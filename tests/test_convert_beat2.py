@@ -9,7 +9,7 @@ from click.testing import CliRunner
 
 from motionkit.body import SMPL_MALE_REST_JOINTS, SMPL_PARENTS_24
 from motionkit.convert.beat2 import beat_conversion
-from motionkit.convert.demo import synthesize_dance, write_wav
+from motionkit.synthetic import synthesize_dance, write_wav
 from motionkit.convert.runner import run_conversion
 from motionkit.data import parse_caption_line
 from motionkit.exceptions import MotionkitError
@@ -168,7 +168,7 @@ def test_body_model_gives_shape_aware_rest_joints(beat_root, smplx_model_file, t
     path, model = smplx_model_file
     out = tmp_path / "out"
     summary = run_conversion(beat_conversion(beat_root, out, audio=False, body_model=path), jobs=2)
-    assert summary["counts"]["ok"] == len(CLIPS) + 1  # without audio, the clip lacking its wav converts too
+    assert summary.counts.ok == len(CLIPS) + 1  # without audio, the clip lacking its wav converts too
     for clip in CLIPS:
         data = np.load(beat_root / "smplxflame_30" / f"{clip}.npz")
         # Closed form rest joints for this clip's 300 betas (expressions zero).

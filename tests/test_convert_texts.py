@@ -106,7 +106,7 @@ def test_caption_lines_have_the_humanml3d_shape():
 @pytest.mark.filterwarnings("ignore")  # librosa warns before falling back to audioread
 def test_unreadable_audio_is_a_parameter_error(tmp_path):
     from motionkit import ParameterError
-    from motionkit.convert.audio import audio_features
+    from motionkit.audio import audio_features
 
     broken = tmp_path / "broken.wav"
     broken.write_bytes(b"")

@@ -246,7 +246,7 @@ def test_wav_music_matched_by_aist_music_id(tmp_path, clips):
 def test_converted_aist_folder_end_to_end(tmp_path):
     """motionkit's own AIST++ converter output is a valid --gt; a set scored against itself has FID 0."""
     from motionkit.convert.aistpp import aist_conversion
-    from motionkit.convert.demo import make_aist_corpus
+    from motionkit.synthetic import make_aist_corpus
     from motionkit.convert.runner import run_conversion
 
     corpus, out = tmp_path / "aist", tmp_path / "out"

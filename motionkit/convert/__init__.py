@@ -1,22 +1,37 @@
-"""Dataset converters: AIST++ and BEAT2 -> HumanML3D-layout folders (see docs/converters.md).
+"""Dataset converters: raw motion datasets -> HumanML3D-layout folders (see docs/converters.md).
 
-- :func:`aist_conversion`, :func:`beat_conversion` scan a dataset folder and
-  describe the job; :func:`run_conversion` runs it (process pool, resumable).
-- :func:`audio_features`: the 35-d librosa recipe at the motion frame rate.
-- :func:`make_aist_corpus`: a synthetic AIST++-layout corpus (demo, tests).
+- :mod:`.dataset`: the interface a dataset module provides (``DATASET`` with
+  ``scan(root, options) -> DatasetScan`` and a ``loader(clip, raw) -> Motion``);
+- :mod:`.aistpp`, :mod:`.beat2`: the AIST++ and BEAT2 dataset modules;
+  :data:`DATASETS` lists them by name;
+- :func:`run_conversion`: the runner (process pool, resume, staging, lists,
+  statistics, manifest); :func:`aist_conversion` / :func:`beat_conversion`
+  scan one dataset.
 """
 
+from ..audio.features import AUDIO_FEATURE_DIM, AUDIO_RECIPE, audio_features
+from ..synthetic import make_aist_corpus, synthesize_dance
+from . import aistpp, beat2
 from .aistpp import aist_conversion, music_bpm, parse_sequence_name
-from .audio import AUDIO_FEATURE_DIM, AUDIO_RECIPE, audio_features
 from .beat2 import beat_conversion
-from .demo import make_aist_corpus, synthesize_dance
-from .runner import Conversion, InputError, OutputFolderError, run_conversion
+from .dataset import AudioTrack, Clip, Conversion, Dataset, DatasetScan, InputError, Motion, OutputFolderError
+from .runner import ConversionResult, run_conversion
+
+#: Every dataset module's declaration, by source name.
+DATASETS = {dataset.name: dataset for dataset in (aistpp.DATASET, beat2.DATASET)}
 
 __all__ = [
+    "DATASETS",
+    "Dataset",
+    "DatasetScan",
+    "Clip",
+    "AudioTrack",
+    "Motion",
     "aist_conversion",
     "beat_conversion",
     "run_conversion",
     "Conversion",
+    "ConversionResult",
     "InputError",
     "OutputFolderError",
     "audio_features",

@@ -17,55 +17,54 @@ Splits are ``splits/crossmodal_{train,val,test}.txt`` minus
 
 from __future__ import annotations
 
-import re
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from ..body import SMPL_MALE_REST_JOINTS, SMPL_PARENTS_24, load_body_model, smpl_joints
+from ..aist_names import AIST_FPS, music_tempo, parse_sequence_name
+from ..body import SMPL_MALE_REST_JOINTS, SMPL_PARENTS_24, smpl_joints
 from ..body.safe_pickle import UnsafePickleError, safe_load_pickle
-from .runner import Conversion, InputError, Sequence, Track, sha256_file
-from .texts import AIST_GENRES, aist_captions
+from ..exceptions import MotionkitError
+from ..util import valid_choice
+from .dataset import AudioTrack, Clip, Conversion, Dataset, DatasetScan, InputError, Motion, ResampleOption
+from .scan_helpers import audio_options, body_model_file, missing_splits_warning, record_input, require_model_type
+from .texts import aist_captions
 
-__all__ = ["parse_sequence_name", "music_bpm", "load_aist_motion", "aist_conversion", "AIST_FPS"]
+__all__ = ["DATASET", "AistppOptions", "AistLoader", "scan", "aist_conversion", "parse_sequence_name", "music_bpm",
+           "AIST_FPS"]
 
-AIST_FPS = 60.0
-_NAME = re.compile(r"^(g[A-Z]{2})_(s[A-Z]{2})_(c[A-Za-z0-9]+)_(d\d+)_(m[A-Z]{2}\d)_(ch\d+)$")
-
-
-def parse_sequence_name(name: str) -> dict | None:
-    """Fields of an AIST++ sequence name such as ``gBR_sBM_cAll_d04_mBR0_ch01``.
-
-    Returns
-    -------
-    dict or None
-        ``genre, situation, camera, dancer, music_id, choreography``; ``None``
-        when the name does not follow the AIST convention.
-    """
-    match = _NAME.match(name)
-    if not match:
-        return None
-    keys = ("genre", "situation", "camera", "dancer", "music_id", "choreography")
-    return dict(zip(keys, match.groups()))
-
-
-def music_bpm(music_id: str) -> float | None:
-    """Tempo (BPM) of an AIST music id: ``80 + 10 n`` (House ``mHO``: ``110 + 5 n``).
-
-    From google-research/mint ``tools/preprocessing.py::_get_tempo``; ``None``
-    for ids outside the 60 AIST pieces.
-    """
-    match = re.fullmatch(r"m([A-Z]{2})(\d)", music_id or "")
-    if not match or "g" + match.group(1) not in AIST_GENRES:
-        return None
-    digit = int(match.group(2))
-    if digit > 5:
-        return None
-    return float(110 + 5 * digit) if match.group(1) == "HO" else float(80 + 10 * digit)
-
+#: Former name of :func:`motionkit.aist_names.music_tempo` (the one tempo rule).
+music_bpm = music_tempo
 
 #: Audio file types looked for, in order, as ``MUSIC_DIR/{music_id}.{ext}``.
 MUSIC_EXTENSIONS = ("wav", "mp3", "flac", "ogg", "m4a")
+
+
+@dataclass(frozen=True)
+class AistppOptions:
+    """Options of an AIST++ conversion.
+
+    Attributes
+    ----------
+    music_dir : path, optional
+        Folder of ``{music_id}.wav``; default ``root/music``, ``root/wavs`` or ``root/audio``.
+    audio : bool
+        Compute ``audio_features/`` (needs the music).
+    body_model : path, optional
+        An SMPL model file (``.pkl``/``.npz``) whose zero-shape rest joints
+        replace the embedded SMPL MALE ones.
+    resample : {"auto", "stride", "linear"}
+        60 -> 20 FPS method (``auto`` = stride 3).
+    split_set : str
+        Prefix of the split files (``crossmodal`` or ``pose``).
+    """
+
+    music_dir: str | None = None
+    audio: bool = True
+    body_model: str | None = None
+    resample: ResampleOption = "auto"
+    split_set: str = "crossmodal"
 
 
 def _music_file(music_dir: Path, music_id: str) -> Path:
@@ -90,8 +89,7 @@ def _read_list(path: Path) -> list:
     return names
 
 
-def load_aist_motion(sequence: Sequence, raw: bytes, context: dict):
-    """Joints of one AIST++ motion pickle (the converter's ``load_motion``)."""
+def _smpl_arrays(raw: bytes):
     try:
         data = safe_load_pickle(raw)
     except UnsafePickleError as error:
@@ -109,6 +107,10 @@ def load_aist_motion(sequence: Sequence, raw: bytes, context: dict):
         scaling = np.asarray(data["smpl_scaling"], dtype=np.float64).reshape(-1)
     except (TypeError, ValueError) as error:
         raise InputError(f"non-numeric SMPL arrays: {error}") from None
+    return poses, trans, scaling
+
+
+def _checked(poses, trans, scaling):
     if poses.ndim == 3 and poses.shape[1:] == (24, 3):
         poses = poses.reshape(len(poses), 72)
     if poses.ndim != 2 or poses.shape[1] != 72:
@@ -123,160 +125,128 @@ def load_aist_motion(sequence: Sequence, raw: bytes, context: dict):
         if not np.all(np.isfinite(array)):
             bad = np.argwhere(~np.isfinite(array))[0]
             raise InputError(f"{name} contains NaN or inf (first at frame {int(bad[0])})")
-    # World = scaling * SMPL + trans (AIST++ fit); metric SMPL scale = SMPL + trans / scaling.
-    joints = smpl_joints(poses, translation=trans / scaling[0], rest_joints=context["rest_joints"],
-                         parents=context["parents"])
-    info = sequence.info
-    captions = aist_captions(genre=info.get("genre", ""), situation=info.get("situation", ""), bpm=info.get("bpm"))
-    return joints, AIST_FPS, {"joints60": joints.astype(np.float32)}, captions
+    return poses, trans, scaling
 
 
-def aist_conversion(
-    root,
-    out,
-    *,
-    music_dir=None,
-    audio: bool = True,
-    body_model=None,
-    resample: str = "auto",
-    split_set: str = "crossmodal",
-) -> Conversion:
-    """Scan an AIST++ annotation folder and describe its conversion.
+@dataclass(frozen=True, eq=False)
+class AistLoader:
+    """``loader(clip, raw) -> Motion`` of AIST++: SMPL FK of one motion pickle on a fixed rest skeleton."""
 
-    Parameters
-    ----------
-    root : path
-        The AIST++ annotations (``motions/``, ``splits/``, ``ignore_list.txt``).
-    out : path
-        Output folder.
-    music_dir : path, optional
-        Folder of ``{music_id}.wav``; default ``root/music`` or ``root/wavs``.
-    audio : bool
-        Compute ``audio_features/`` (needs the music).
-    body_model : path, optional
-        An SMPL model file (``.pkl``/``.npz``) whose zero-shape rest joints
-        replace the embedded SMPL MALE ones.
-    resample : {"auto", "stride", "linear"}
-        60 -> 20 FPS method (``auto`` = stride 3).
-    split_set : str
-        Prefix of the split files (``crossmodal`` or ``pose``).
+    rest_joints: np.ndarray
+    parents: np.ndarray
 
-    Returns
-    -------
-    Conversion
-    """
-    from ..exceptions import MotionkitError
+    def __call__(self, clip: Clip, raw: bytes) -> Motion:
+        poses, trans, scaling = _checked(*_smpl_arrays(raw))
+        # World = scaling * SMPL + trans (AIST++ fit); metric SMPL scale = SMPL + trans / scaling.
+        joints = smpl_joints(poses, translation=trans / scaling[0], rest_joints=self.rest_joints,
+                             parents=self.parents)
+        info = clip.info
+        captions = aist_captions(genre=info.get("genre", ""), situation=info.get("situation", ""),
+                                 bpm=info.get("bpm"))
+        return Motion(joints=joints, fps=AIST_FPS, captions=captions,
+                      extra_arrays={"joints60": joints.astype(np.float32)})
 
-    root = Path(root).resolve()
-    motions_dir = root / "motions" if (root / "motions").is_dir() else root
-    motion_files = sorted(motions_dir.glob("*.pkl"))
-    if not motion_files:
-        raise MotionkitError(f"no AIST++ motions found: expected {root}/motions/*.pkl")
-    inputs = {}
+
+def _splits(root: Path, split_set: str, inputs: dict) -> tuple[dict, set]:
     splits = {}
     for split in ("train", "val", "test"):
         split_path = root / "splits" / f"{split_set}_{split}.txt"
-        if split_path.is_file():
-            inputs[split_path.relative_to(root).as_posix()] = sha256_file(split_path)
+        record_input(inputs, split_path, root)
         for name in _read_list(split_path):
             splits.setdefault(name, split)
     ignore_path = root / "ignore_list.txt"
-    ignored = set(_read_list(ignore_path))
-    if ignore_path.is_file():
-        inputs["ignore_list.txt"] = sha256_file(ignore_path)
-    warnings = []
-    if not splits:
-        warnings.append(f"no split files {split_set}_{{train,val,test}}.txt under {root / 'splits'}: "
-                        "train/val/test.txt will be empty and Mean/Std come from all sequences")
+    record_input(inputs, ignore_path, root)
+    return splits, set(_read_list(ignore_path))
 
-    music_path = None
-    if audio:
-        candidates = [Path(music_dir)] if music_dir else [root / "music", root / "wavs", root / "audio"]
-        music_path = next((c.resolve() for c in candidates if c.is_dir()), None)
-        if music_path is None:
-            raise MotionkitError(
-                f"no music folder ({', '.join(str(c) for c in candidates)} not found): "
-                "pass --music-dir DIR with the AIST music ({music_id}.wav) or --no-audio"
-            )
 
-    if body_model is not None:
-        model = load_body_model(body_model)
-        if model.model_type != "smpl":
-            raise MotionkitError(
-                f"AIST++ was fitted with SMPL (24 joints); {body_model} is a {model.model_type} model"
-            )
-        rest_joints, parents = model.rest_joints(), model.parents
-        body = {"model": "file", "path": Path(body_model).name, "sha256": model.sha256, "betas": "zero"}
-        inputs[f"body_model/{Path(body_model).name}"] = model.sha256
-    else:
-        rest_joints, parents = SMPL_MALE_REST_JOINTS, SMPL_PARENTS_24
-        body = {"model": "embedded SMPL MALE, betas = 0 (AIST++ fitting model)"}
-
-    sequences, tracks = [], {}
-    for path in motion_files:
-        seq_id = path.stem
-        fields = parse_sequence_name(seq_id)
-        info = {}
-        error = None
-        track = None
-        if fields is None:
-            error = "unexpected sequence name (expected like gBR_sBM_cAll_d04_mBR0_ch01)"
-        else:
-            info = {
-                "genre": fields["genre"],
-                "situation": fields["situation"],
-                "music_id": fields["music_id"],
-                "bpm": music_bpm(fields["music_id"]),
-            }
-            if audio:
-                track = fields["music_id"]
-                if track not in tracks:
-                    audio_file = _music_file(music_path, track)
-                    tracks[track] = Track(key=track, path=str(audio_file), input_name=f"music/{audio_file.name}",
-                                          start_bpm=info["bpm"])
-        sequences.append(
-            Sequence(
-                seq_id=seq_id,
-                input_path=str(path),
-                input_name=path.relative_to(root).as_posix(),
-                split=splits.get(seq_id, ""),
-                info=info,
-                track=track,
-                status="ignored" if seq_id in ignored else "pending",
-                error=error,
-            )
+def _music_folder(root: Path, options: AistppOptions) -> Path | None:
+    if not options.audio:
+        return None
+    candidates = [Path(options.music_dir)] if options.music_dir else [root / "music", root / "wavs", root / "audio"]
+    music_path = next((c.resolve() for c in candidates if c.is_dir()), None)
+    if music_path is None:
+        raise MotionkitError(
+            f"no music folder ({', '.join(str(c) for c in candidates)} not found): "
+            "pass --music-dir DIR with the AIST music ({music_id}.wav) or --no-audio"
         )
-    options = {
+    return music_path
+
+
+def _body(options: AistppOptions, inputs: dict):
+    if options.body_model is None:
+        return AistLoader(SMPL_MALE_REST_JOINTS, np.asarray(SMPL_PARENTS_24)), \
+            {"model": "embedded SMPL MALE, betas = 0 (AIST++ fitting model)"}
+    model, body = body_model_file(options.body_model, betas="zero", inputs=inputs)
+    require_model_type(model, "smpl", options.body_model, "AIST++ was fitted with SMPL (24 joints)")
+    return AistLoader(np.asarray(model.rest_joints(), dtype=np.float64), np.asarray(model.parents)), body
+
+
+def _clip(path: Path, root: Path, splits: dict, ignored: set, music_path, tracks: dict) -> Clip:
+    seq_id = path.stem
+    fields = parse_sequence_name(seq_id)
+    clip = Clip(seq_id=seq_id, input_path=str(path), input_name=path.relative_to(root).as_posix(),
+                split=splits.get(seq_id, ""), status="ignored" if seq_id in ignored else "pending")
+    if fields is None:
+        clip.error = "unexpected sequence name (expected like gBR_sBM_cAll_d04_mBR0_ch01)"
+        return clip
+    music_id = fields.music_id
+    clip.info = {"genre": fields.genre, "situation": fields.situation, "music_id": music_id,
+                 "bpm": music_tempo(music_id)}
+    if music_path is not None:
+        clip.track = music_id
+        if music_id not in tracks:
+            audio_file = _music_file(music_path, music_id)
+            tracks[music_id] = AudioTrack(key=music_id, path=str(audio_file), input_name=f"music/{audio_file.name}",
+                                          start_bpm=clip.info["bpm"])
+    return clip
+
+
+def _manifest_options(options: AistppOptions, body: dict) -> dict:
+    return {
         "source_fps": AIST_FPS,
-        "resample": resample,
-        "resample_60_to_20": "stride" if resample == "auto" else resample,
+        "resample": options.resample,
+        "resample_60_to_20": "stride" if options.resample == "auto" else options.resample,
         "body_model": body,
         "axes": "y-up as stored (no AMASS z-up transform)",
         "translation": "smpl_trans / smpl_scaling",
-        "split_set": split_set,
+        "split_set": options.split_set,
         "ignore_list": "ignore_list.txt (stripped lines) left out",
-        "audio": "librosa 35-d baseline (EDGE), one row per feature frame" if audio else None,
         "features": "motionkit.features.joints_to_hml263 (HumanML3D, feet threshold 0.002)",
+        **audio_options(options.audio, "librosa 35-d baseline (EDGE), one row per feature frame"),
     }
-    if audio:
-        from .audio import AUDIO_RECIPE
 
-        options["audio_recipe"] = AUDIO_RECIPE
-    folders = (root,) + ((music_path,) if music_path is not None else ())
-    return Conversion(
-        source="aist++",
-        root=root,
-        out=Path(out),
-        sequences=sequences,
-        tracks=tracks,
-        options=options,
-        load_motion=load_aist_motion,
-        context={
-            "rest_joints": np.asarray(rest_joints, dtype=np.float64),
-            "parents": np.asarray(parents),
-            "layout_extra": {"joints60": "(N, 24, 3) float32 SMPL joints at 60 FPS, metres, y-up (trans/scaling)"},
-        },
-        inputs=inputs,
-        input_folders=folders,
-        warnings=warnings,
+
+def scan(root: Path, options: AistppOptions) -> DatasetScan:
+    """Scan an AIST++ annotation folder (``motions/``, ``splits/``, ``ignore_list.txt``, music).
+
+    Raises
+    ------
+    MotionkitError
+        No ``motions/*.pkl``, no music folder (with audio), a non-SMPL ``body_model``.
+    """
+    valid_choice(options.resample, ("auto", "stride", "linear"), name="resample")
+    motion_files = sorted((root / "motions" if (root / "motions").is_dir() else root).glob("*.pkl"))
+    if not motion_files:
+        raise MotionkitError(f"no AIST++ motions found: expected {root}/motions/*.pkl")
+    inputs: dict = {}
+    splits, ignored = _splits(root, options.split_set, inputs)
+    warnings = [] if splits else [missing_splits_warning(
+        f"no split files {options.split_set}_{{train,val,test}}.txt under {root / 'splits'}")]
+    music_path = _music_folder(root, options)
+    loader, body = _body(options, inputs)
+    tracks: dict = {}
+    clips = [_clip(path, root, splits, ignored, music_path, tracks) for path in motion_files]
+    return DatasetScan(
+        clips=clips, tracks=tracks, loader=loader, options=_manifest_options(options, body), inputs=inputs,
+        input_folders=(root,) + ((music_path,) if music_path is not None else ()), warnings=warnings,
+        layout={"joints60": "(N, 24, 3) float32 SMPL joints at 60 FPS, metres, y-up (trans/scaling)"},
     )
+
+
+#: The AIST++ dataset module's declaration (see :mod:`motionkit.convert.dataset`).
+DATASET = Dataset(name="aist++", options=AistppOptions, scan=scan)
+
+
+def aist_conversion(root, out, **options) -> Conversion:
+    """Scan an AIST++ annotation folder and describe its conversion (keywords: :class:`AistppOptions`)."""
+    return DATASET.conversion(root, out, **options)

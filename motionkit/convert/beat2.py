@@ -9,9 +9,11 @@ Per sequence (data_formats.md §2.2, §4.6):
    the rest joints are ``J_regressor @ (v_template + shapedirs . betas)`` for
    each sequence's betas (expressions, which only move the face, are taken as
    zero).  Without a model file the embedded SMPL MALE zero-shape skeleton is
-   used: HumanML3D retargets every bone length, so only the small rest bone
-   *direction* differences between the two bodies remain (recorded in the
-   manifest);
+   used: HumanML3D retargets every bone length, but the rest bone *directions*
+   of the two bodies differ, and on a real BEAT2 clip ``new_joints`` differ from
+   the conversion with the clip's own SMPL-X rest skeleton by 2.7 cm on average
+   and 10 cm at worst (left elbow), rot6d channels by up to 0.68 (issue 10 #16;
+   stated in the warning and the manifest);
 3. no axis change (y-up); 30 -> 20 FPS by time-aligned linear interpolation of
    the positions (a 3:2 ratio: HumanML3D's ``int(30 / 20) = 1`` stride would
    keep 30 FPS mislabelled as 20);
@@ -25,36 +27,79 @@ from __future__ import annotations
 
 import csv
 import io
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from ..body import SMPL_MALE_REST_JOINTS, SMPL_PARENTS_24, load_body_model, smplx_body_joints
+from ..body import SMPL_MALE_REST_JOINTS, SMPL_PARENTS_24, smplx_body_joints
 from ..exceptions import MotionkitError
-from .runner import Conversion, InputError, Sequence, Track, sha256_file
+from ..util import valid_choice
+from .dataset import AudioTrack, Clip, Conversion, Dataset, DatasetScan, InputError, Motion, ResampleOption
+from .scan_helpers import audio_options, body_model_file, input_name, missing_splits_warning, record_input
 from .textgrid import read_textgrid, transcript
 from .texts import speech_captions
 
-__all__ = ["load_beat_motion", "beat_conversion", "BEAT2_FPS"]
+__all__ = ["DATASET", "BeatOptions", "BeatLoader", "scan", "beat_conversion", "BEAT2_FPS",
+           "NO_BODY_MODEL_ERROR"]
 
 BEAT2_FPS = 30.0
-_REST_CACHE: dict = {}
+#: Measured size of the no-``--body-model`` approximation (issue 10 #16, a real BEAT2 clip).
+NO_BODY_MODEL_ERROR = ("new_joints differ from the conversion with the clip's own SMPL-X rest skeleton by "
+                       "2.7 cm on average and 10 cm at worst (left elbow); rot6d channels by up to 0.68")
 
 
-def _rest_joints_for(betas: np.ndarray, context: dict) -> np.ndarray:
-    model = context.get("body_model")
-    if model is None:
-        return context["rest_joints"]
-    key = betas.tobytes()
-    if key not in _REST_CACHE:
-        if len(_REST_CACHE) > 64:
-            _REST_CACHE.clear()
-        _REST_CACHE[key] = model.rest_joints(betas)
-    return _REST_CACHE[key]
+@dataclass(frozen=True)
+class BeatOptions:
+    """Options of a BEAT2 conversion.
+
+    Attributes
+    ----------
+    audio : bool
+        Compute ``audio_features/`` from each clip's wav.
+    body_model : path, optional
+        SMPL-X model file (``SMPLX_NEUTRAL_2020.npz``) for shape-aware rest joints.
+    resample : {"auto", "linear"}
+        30 -> 20 FPS method (``auto`` = linear; a stride cannot do 3:2).
+    """
+
+    audio: bool = True
+    body_model: str | None = None
+    resample: ResampleOption = "auto"
 
 
-def load_beat_motion(sequence: Sequence, raw: bytes, context: dict):
-    """Joints of one BEAT2 ``.npz`` (the converter's ``load_motion``)."""
+@dataclass(eq=False)
+class BeatLoader:
+    """``loader(clip, raw) -> Motion`` of BEAT2: SMPL-X body FK of one ``.npz``.
+
+    With a body model the rest joints depend on each clip's betas; they are
+    cached per loader, i.e. per model (a cache keyed on the betas alone would
+    hand a second conversion with another model the first model's joints).
+    """
+
+    rest_joints: np.ndarray
+    parents: np.ndarray
+    body_model: object = None
+    _rest_cache: dict = field(default_factory=dict, repr=False)
+
+    def rest_for(self, betas: np.ndarray) -> np.ndarray:
+        if self.body_model is None:
+            return self.rest_joints
+        key = betas.tobytes()
+        if key not in self._rest_cache:
+            if len(self._rest_cache) > 64:
+                self._rest_cache.clear()
+            self._rest_cache[key] = self.body_model.rest_joints(betas)
+        return self._rest_cache[key]
+
+    def __call__(self, clip: Clip, raw: bytes) -> Motion:
+        poses, trans, betas, fps = _checked(*_npz_arrays(raw))
+        joints = smplx_body_joints(poses[:, :66], rest_joints=self.rest_for(betas), parents=self.parents,
+                                   translation=trans)
+        return Motion(joints=joints, fps=fps, captions=speech_captions(_words(clip)))
+
+
+def _npz_arrays(raw: bytes):
     try:
         archive = np.load(io.BytesIO(raw), allow_pickle=False)
     except Exception as error:
@@ -68,10 +113,14 @@ def load_beat_motion(sequence: Sequence, raw: bytes, context: dict):
             trans = np.asarray(archive["trans"], dtype=np.float64)
             betas = (np.asarray(archive["betas"], dtype=np.float64).reshape(-1) if "betas" in archive.files
                      else np.zeros(0))
-            fps = float(np.asarray(archive["mocap_frame_rate"]).reshape(-1)[0]) if "mocap_frame_rate" in archive.files \
-                else float(context["default_fps"])
+            fps = (float(np.asarray(archive["mocap_frame_rate"]).reshape(-1)[0])
+                   if "mocap_frame_rate" in archive.files else BEAT2_FPS)
         except (TypeError, ValueError) as error:
             raise InputError(f"non-numeric arrays: {error}") from None
+    return poses, trans, betas, fps
+
+
+def _checked(poses, trans, betas, fps):
     if poses.ndim == 3 and poses.shape[2] == 3:
         poses = poses.reshape(len(poses), -1)
     if poses.ndim != 2 or poses.shape[1] < 66 or poses.shape[1] % 3:
@@ -85,17 +134,17 @@ def load_beat_motion(sequence: Sequence, raw: bytes, context: dict):
     for name, array in (("poses", poses[:, :66]), ("trans", trans), ("betas", betas)):
         if not np.all(np.isfinite(array)):
             raise InputError(f"{name} contains NaN or inf")
-    rest = _rest_joints_for(betas, context)
-    joints = smplx_body_joints(poses[:, :66], rest_joints=rest, parents=context["parents"], translation=trans)
+    return poses, trans, betas, fps
 
-    textgrid = sequence.extra.get("textgrid")
+
+def _words(clip: Clip) -> list:
+    textgrid = clip.extra.get("textgrid")
     if not textgrid or not Path(textgrid).is_file():
         raise InputError(f"missing transcript {textgrid or '(no .TextGrid)'}")
     try:
-        words = transcript(read_textgrid(textgrid))
+        return transcript(read_textgrid(textgrid))
     except MotionkitError as error:
         raise InputError(f"unreadable transcript: {error}") from None
-    return joints, fps, {}, speech_captions(words)
 
 
 def _read_split_csv(path: Path) -> dict:
@@ -115,119 +164,89 @@ def _first_existing(*paths: Path) -> Path | None:
     return next((p for p in paths if p.is_file()), None)
 
 
-def beat_conversion(root, out, *, audio: bool = True, body_model=None, resample: str = "auto") -> Conversion:
-    """Scan a BEAT2 folder and describe its conversion.
-
-    Parameters
-    ----------
-    root : path
-        A language folder (``beat_english_v2.0.0/`` with ``smplxflame_30/``,
-        ``wave16k/``, ``textgrid/``, ``train_test_split.csv``), a folder of
-        several, or a flat folder of ``{id}.npz`` / ``.wav`` / ``.TextGrid``.
-    out : path
-        Output folder.
-    audio : bool
-        Compute ``audio_features/`` from each sequence's wav.
-    body_model : path, optional
-        SMPL-X model file (``SMPLX_NEUTRAL_2020.npz``) for shape-aware rest joints.
-    resample : {"auto", "linear"}
-        30 -> 20 FPS method (``auto`` = linear; a stride cannot do 3:2).
-
-    Returns
-    -------
-    Conversion
-    """
-    if resample == "stride":
-        raise MotionkitError("BEAT2 is 30 FPS: 30 -> 20 FPS cannot be a stride; use --resample linear")
-    root = Path(root).resolve()
+def _motion_files(root: Path) -> list:
     if (root / "smplxflame_30").is_dir():
         files = sorted((root / "smplxflame_30").glob("*.npz"))
     else:
         files = sorted(root.glob("**/smplxflame_30/*.npz")) or sorted(root.glob("*.npz"))
     if not files:
         raise MotionkitError(f"no BEAT2 motions found: expected {root}/smplxflame_30/*.npz")
-    inputs, warnings = {}, []
-    split_tables = {}
-    if body_model is not None:
-        model = load_body_model(body_model)
-        if model.num_joints < 22:
-            raise MotionkitError(f"{body_model} has {model.num_joints} joints; SMPL-X has 55")
-        if model.model_type != "smplx":
-            warnings.append(f"{body_model} is a {model.model_type} model; BEAT2 was fitted with SMPL-X 2020")
-        body = {"model": "file", "path": Path(body_model).name, "sha256": model.sha256,
-                "betas": "per sequence (npz betas); expressions taken as zero"}
-        inputs[f"body_model/{Path(body_model).name}"] = model.sha256
-        rest_joints, parents = model.template_joints, model.parents[:22]
-    else:
-        model = None
-        rest_joints, parents = SMPL_MALE_REST_JOINTS, SMPL_PARENTS_24[:22]
+    return files
+
+
+def _body(options: BeatOptions, inputs: dict, warnings: list):
+    if options.body_model is None:
+        warnings.append("no --body-model: BEAT2 joints use the embedded SMPL MALE rest skeleton; measured on a "
+                        f"real BEAT2 clip, {NO_BODY_MODEL_ERROR}. Pass --body-model SMPLX_NEUTRAL_2020.npz")
         body = {"model": "embedded SMPL MALE, betas = 0 (approximation: pass --body-model SMPLX_NEUTRAL_2020.npz "
-                         "for the SMPL-X rest skeleton of each sequence's betas)"}
-        warnings.append("no --body-model: BEAT2 joints use the embedded SMPL MALE rest skeleton "
-                        "(bone lengths are retargeted anyway; rest bone directions differ slightly from SMPL-X)")
-    sequences, tracks = [], {}
-    for path in files:
-        seq_id = path.stem
-        base = path.parent.parent if path.parent.name == "smplxflame_30" else path.parent
-        if base not in split_tables:
-            split_path = base / "train_test_split.csv"
-            split_tables[base] = _read_split_csv(split_path)
-            if split_path.is_file():
-                inputs[split_path.relative_to(root).as_posix() if split_path.is_relative_to(root)
-                       else split_path.name] = sha256_file(split_path)
-        split = split_tables[base].get(seq_id, "")
-        parts = seq_id.split("_")
-        speaker = "_".join(parts[:2]) if len(parts) >= 2 else ""
-        textgrid = _first_existing(base / "textgrid" / f"{seq_id}.TextGrid", path.with_suffix(".TextGrid"))
-        if textgrid is not None and textgrid.is_relative_to(root):
-            inputs[textgrid.relative_to(root).as_posix()] = sha256_file(textgrid)
-        extra = {"textgrid": str(textgrid) if textgrid else str(base / "textgrid" / f"{seq_id}.TextGrid")}
-        track = None
-        if audio:
-            wav = _first_existing(base / "wave16k" / f"{seq_id}.wav", path.with_suffix(".wav")) \
-                or base / "wave16k" / f"{seq_id}.wav"
-            track = seq_id
-            tracks[track] = Track(key=track, path=str(wav),
-                                  input_name=wav.relative_to(root).as_posix() if wav.is_relative_to(root) else wav.name)
-        sequences.append(
-            Sequence(
-                seq_id=seq_id,
-                input_path=str(path),
-                input_name=path.relative_to(root).as_posix(),
-                split=split,
-                info={"speaker": speaker},
-                track=track,
-                extra=extra,
-            )
-        )
+                         "for the SMPL-X rest skeleton of each sequence's betas)",
+                "approximation_error": NO_BODY_MODEL_ERROR}
+        return BeatLoader(SMPL_MALE_REST_JOINTS, np.asarray(SMPL_PARENTS_24[:22])), body
+    model, body = body_model_file(options.body_model, betas="per sequence (npz betas); expressions taken as zero",
+                                  inputs=inputs)
+    if model.num_joints < 22:
+        raise MotionkitError(f"{options.body_model} has {model.num_joints} joints; SMPL-X has 55")
+    if model.model_type != "smplx":
+        warnings.append(f"{options.body_model} is a {model.model_type} model; BEAT2 was fitted with SMPL-X 2020")
+    return BeatLoader(np.asarray(model.template_joints, dtype=np.float64), np.asarray(model.parents[:22]),
+                      body_model=model), body
+
+
+def _clip(path: Path, root: Path, split_tables: dict, inputs: dict, audio: bool, tracks: dict) -> Clip:
+    seq_id = path.stem
+    base = path.parent.parent if path.parent.name == "smplxflame_30" else path.parent
+    if base not in split_tables:
+        split_tables[base] = _read_split_csv(base / "train_test_split.csv")
+        record_input(inputs, base / "train_test_split.csv", root)
+    parts = seq_id.split("_")
+    textgrid = _first_existing(base / "textgrid" / f"{seq_id}.TextGrid", path.with_suffix(".TextGrid"))
+    if textgrid is not None and textgrid.is_relative_to(root):
+        record_input(inputs, textgrid, root)
+    clip = Clip(seq_id=seq_id, input_path=str(path), input_name=path.relative_to(root).as_posix(),
+                split=split_tables[base].get(seq_id, ""),
+                info={"speaker": "_".join(parts[:2]) if len(parts) >= 2 else ""},
+                extra={"textgrid": str(textgrid) if textgrid else str(base / "textgrid" / f"{seq_id}.TextGrid")})
+    if audio:
+        wav = _first_existing(base / "wave16k" / f"{seq_id}.wav", path.with_suffix(".wav")) \
+            or base / "wave16k" / f"{seq_id}.wav"
+        clip.track = seq_id
+        tracks[seq_id] = AudioTrack(key=seq_id, path=str(wav), input_name=input_name(wav, root))
+    return clip
+
+
+def scan(root: Path, options: BeatOptions) -> DatasetScan:
+    """Scan a BEAT2 folder: a language folder (``beat_english_v2.0.0/`` with ``smplxflame_30/``,
+    ``wave16k/``, ``textgrid/``, ``train_test_split.csv``), a folder of several, or a flat folder
+    of ``{id}.npz`` / ``.wav`` / ``.TextGrid``.
+    """
+    valid_choice(options.resample, ("auto", "stride", "linear"), name="resample")
+    if options.resample == "stride":
+        raise MotionkitError("BEAT2 is 30 FPS: 30 -> 20 FPS cannot be a stride; use --resample linear")
+    files = _motion_files(root)
+    inputs, warnings, split_tables, tracks = {}, [], {}, {}
+    loader, body = _body(options, inputs, warnings)
+    clips = [_clip(path, root, split_tables, inputs, options.audio, tracks) for path in files]
     if not any(table for table in split_tables.values()):
-        warnings.append("no train_test_split.csv: train/val/test.txt are empty and Mean/Std come from all sequences")
-    options = {
+        warnings.append(missing_splits_warning("no train_test_split.csv"))
+    manifest_options = {
         "source_fps": BEAT2_FPS,
-        "resample": resample,
-        "resample_30_to_20": "linear" if resample == "auto" else resample,
+        "resample": options.resample,
+        "resample_30_to_20": "linear" if options.resample == "auto" else options.resample,
         "body_model": body,
         "axes": "y-up as stored",
         "joints": "first 22 SMPL-X joints (body), jaw/eyes/hands ignored",
         "texts": "spoken transcript of the TextGrid word tier",
-        "audio": "librosa 35-d baseline (EDGE) of the speech wav, one row per feature frame" if audio else None,
         "features": "motionkit.features.joints_to_hml263 (HumanML3D, feet threshold 0.002)",
+        **audio_options(options.audio, "librosa 35-d baseline (EDGE) of the speech wav, one row per feature frame"),
     }
-    if audio:
-        from .audio import AUDIO_RECIPE
+    return DatasetScan(clips=clips, tracks=tracks, loader=loader, options=manifest_options, inputs=inputs,
+                       input_folders=(root,), warnings=warnings)
 
-        options["audio_recipe"] = AUDIO_RECIPE
-    return Conversion(
-        source="beat2",
-        root=root,
-        out=Path(out),
-        sequences=sequences,
-        tracks=tracks,
-        options=options,
-        load_motion=load_beat_motion,
-        context={"body_model": model, "rest_joints": np.asarray(rest_joints, dtype=np.float64),
-                 "parents": np.asarray(parents), "default_fps": BEAT2_FPS},
-        inputs=inputs,
-        input_folders=(root,),
-        warnings=warnings,
-    )
+
+#: The BEAT2 dataset module's declaration (see :mod:`motionkit.convert.dataset`).
+DATASET = Dataset(name="beat2", options=BeatOptions, scan=scan)
+
+
+def beat_conversion(root, out, **options) -> Conversion:
+    """Scan a BEAT2 folder and describe its conversion (keywords: :class:`BeatOptions`)."""
+    return DATASET.conversion(root, out, **options)

@@ -19,30 +19,7 @@ __all__ = [
     "speech_captions",
 ]
 
-#: AIST++ genre codes (google/aistplusplus_dataset ``visualizer/categ2name.json``).
-AIST_GENRES = {
-    "gBR": "break",
-    "gPO": "pop",
-    "gLO": "lock",
-    "gMH": "middle hip-hop",
-    "gLH": "LA style hip-hop",
-    "gHO": "house",
-    "gWA": "waack",
-    "gKR": "krump",
-    "gJS": "street jazz",
-    "gJB": "ballet jazz",
-}
-
-#: AIST situation codes; AIST++ only has sBM and sFM.
-AIST_SITUATIONS = {
-    "sBM": "basic",
-    "sFM": "advanced",
-    "sMM": "moving camera",
-    "sGR": "group",
-    "sSH": "showcase",
-    "sCY": "cypher",
-    "sBT": "battle",
-}
+from ..aist_names import AIST_GENRES, AIST_SITUATIONS  # noqa: E402  (re-exported)
 
 #: POS of the words our templates use.
 _POS = {

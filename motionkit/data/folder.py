@@ -26,17 +26,19 @@ from ..util import valid_finite
 from .captions import Caption, read_captions
 from .normalization import N_FEATURES, _valid_stats
 
-#: Frame rate of every array in a HumanML3D-layout folder.
-HML_FPS = 20.0
-
-FEATURES_DIR = "new_joint_vecs"
-JOINTS_DIR = "new_joints"
-TEXTS_DIR = "texts"
-AUDIO_DIR = "audio_features"
+from ..folder_layout import AUDIO_DIR, FEATURES_DIR, HML_FPS, JOINTS_DIR, TEXTS_DIR  # noqa: F401 (re-exported)
 
 
-def _npy_shape(path: Path) -> tuple[tuple[int, ...], np.dtype]:
-    """Shape and dtype of a ``.npy`` file, reading only its header."""
+def npy_header(path: Path) -> tuple[tuple[int, ...], np.dtype]:
+    """Shape and dtype of a ``.npy`` file, reading only its header (the one header reader).
+
+    Raises
+    ------
+    FileNotFoundError
+        No such file.
+    motionkit.ParameterError
+        Not a readable ``.npy`` file.
+    """
     try:
         with open(path, "rb") as handle:
             version = np.lib.format.read_magic(handle)
@@ -49,6 +51,18 @@ def _npy_shape(path: Path) -> tuple[tuple[int, ...], np.dtype]:
     except (ValueError, OSError) as error:
         raise ParameterError(f"{path} is not a readable .npy file: {error}") from None
     return tuple(shape), np.dtype(dtype)
+
+
+def npy_frames(path: Path) -> int | None:
+    """Rows of a ``.npy`` file from its header; ``None`` when missing, unreadable or 0-d."""
+    try:
+        shape, _ = npy_header(path)
+    except (OSError, ParameterError):
+        return None
+    return shape[0] if shape else None
+
+
+_npy_shape = npy_header
 
 
 class ConvertedFolder:

@@ -20,40 +20,23 @@ Variants (see ``docs/dance_metrics.md``):
 
 from __future__ import annotations
 
+from typing import Literal
+
 import numpy as np
 
 from ..exceptions import ParameterError
-from ..util import valid_fps, valid_joints
+from ..util import valid_choice, valid_int, valid_joints
+
+# music_beats (motionkit.audio) and aist_music_tempo (motionkit.aist_names) are
+# re-exported here: the dance metrics have always imported them from this module.
+from ..aist_names import aist_music_tempo
+from ..audio.beats import BEAT_VARIANTS, music_beats
 
 __all__ = ["kinematic_beats", "music_beats", "aist_music_tempo", "BEAT_VARIANTS"]
 
-BEAT_VARIANTS = ("bailando", "fact")
-#: Hop length (samples) of the reference onset envelopes: with ``sr = 512 * fps``
-#: every onset frame is one motion frame.
-HOP_LENGTH = 512
-#: AIST++ genres whose tempo prior is 80 + 10 * digit BPM (mHO: 110 + 5 * digit).
-_TEN_BPM_GENRES = ("mBR", "mPO", "mLO", "mMH", "mLH", "mWA", "mKR", "mJS", "mJB")
-
-
-def _strict_minima(signal: np.ndarray, order: int) -> np.ndarray:
-    """Indices ``t`` with ``signal[t]`` strictly below every neighbour within ``order`` frames.
-
-    Neighbour indices are clipped to the signal, so end points are never minima
-    (the behaviour of ``scipy.signal.argrelextrema(..., np.less, order, mode="clip")``).
-    """
-    if signal.shape[0] < 3:
-        return np.zeros(0, dtype=np.int64)
-    padded = np.pad(signal, order, mode="edge")
-    is_minimum = np.ones(signal.shape[0], dtype=bool)
-    n = signal.shape[0]
-    for shift in range(1, order + 1):
-        is_minimum &= signal < padded[order + shift : order + shift + n]
-        is_minimum &= signal < padded[order - shift : order - shift + n]
-    return np.flatnonzero(is_minimum).astype(np.int64)
-
 
 def kinematic_beats(
-    joints, *, variant: str = "bailando", sigma: float | None = None, order: int | None = None
+    joints, *, variant: Literal["bailando", "fact"] = "bailando", sigma: float | None = None, order: int | None = None
 ) -> np.ndarray:
     """Motion beats: frames where the body's speed has a local minimum.
 
@@ -87,14 +70,12 @@ def kinematic_beats(
     motionkit.ParameterError
         If ``joints`` is not ``(T, J, 3)`` with ``T >= 2`` or an option is invalid.
     """
-    if variant not in BEAT_VARIANTS:
-        raise ParameterError(f"variant must be one of {BEAT_VARIANTS}, got {variant!r}")
+    valid_choice(variant, BEAT_VARIANTS, name="variant")
     sigma = (5.0 if variant == "bailando" else 0.0) if sigma is None else float(sigma)
     order = (1 if variant == "bailando" else 10) if order is None else order
     if not np.isfinite(sigma) or sigma < 0:
         raise ParameterError(f"sigma must be a non-negative number of frames, got {sigma!r}")
-    if isinstance(order, bool) or not isinstance(order, (int, np.integer)) or order < 1:
-        raise ParameterError(f"order must be a positive int, got {order!r}")
+    order = valid_int(order, name="order")
     positions = valid_joints(joints, min_frames=2)
     if variant == "bailando":
         # Same expression as the reference, so float32 input rounds identically.
@@ -107,104 +88,10 @@ def kinematic_beats(
         from scipy.ndimage import gaussian_filter
 
         speed = gaussian_filter(speed, sigma)
-    return _strict_minima(speed, int(order))
+    from scipy.signal import argrelextrema
+
+    # Strict minima against every neighbour within ``order`` frames; clipped
+    # neighbours make the end points never minima (as the references' loops).
+    return argrelextrema(speed, np.less, order=order, mode="clip")[0].astype(np.int64)
 
 
-def aist_music_tempo(name: str) -> float:
-    """Tempo prior (BPM) that FACT derives from an AIST++ music id such as ``mBR0``.
-
-    ``80 + 10 d`` for the mBR/mPO/mLO/mMH/mLH/mWA/mKR/mJS/mJB genres and
-    ``110 + 5 d`` for mHO, where ``d`` is the id's digit.  Accepts a bare id or a
-    sequence / file name that contains one as its 5th underscore field
-    (``gBR_sBM_cAll_d04_mBR0_ch01``).
-    """
-    music_id = _music_id(name)
-    genre, digit = music_id[:3], int(music_id[3])
-    if genre == "mHO":
-        return float(110 + 5 * digit)
-    if genre in _TEN_BPM_GENRES:
-        return float(80 + 10 * digit)
-    raise ParameterError(f"unknown AIST++ music genre {genre!r} in {name!r}")
-
-
-def _music_id(name: str) -> str:
-    stem = str(name).rsplit("/", 1)[-1].split(".", 1)[0]
-    fields = stem.split("_")
-    candidates = [stem] + ([fields[4]] if len(fields) > 4 else [])
-    for candidate in candidates:
-        if len(candidate) == 4 and candidate.startswith("m") and candidate[3].isdigit():
-            return candidate
-    raise ParameterError(
-        f"cannot find an AIST++ music id (like 'mBR0') in {name!r}; expected an id or a "
-        "sequence name whose 5th underscore field is one"
-    )
-
-
-def music_beats(
-    audio, *, sr: float, fps: float = 60, variant: str = "bailando", start_bpm: float | None = None
-) -> np.ndarray:
-    """Music beats of an audio signal, as frame indices at ``fps``.
-
-    Parameters
-    ----------
-    audio : array_like, shape (n_samples,)
-        Mono audio.
-    sr : float
-        Sample rate of ``audio`` (Hz).  The signal is resampled (librosa's
-        default resampler) to ``512 * fps`` Hz, the rate at which the
-        references load the music, unless it is already at that rate.
-    fps : float
-        Motion frame rate; one onset frame (hop 512) per motion frame.
-    variant : {"bailando", "fact"}
-        ``"bailando"``: HPSS percussive part, median-aggregated onset strength,
-        ``beat_track`` with librosa's defaults (start_bpm 120, tightness 100).
-        ``"fact"``: onset strength of the raw signal (mean aggregation),
-        ``beat_track(start_bpm=start_bpm, tightness=100)``.
-    start_bpm : float, optional
-        Tempo prior for ``"fact"`` (use :func:`aist_music_tempo` for AIST++
-        music; default 120, librosa's default).  Ignored by ``"bailando"``.
-
-    Returns
-    -------
-    np.ndarray of int64
-        Beat frame indices at ``fps``.
-
-    Notes
-    -----
-    Bailando loaded the wav files with essentia's ``MonoLoader`` (its own
-    resampler); beats of resampled audio can differ from those by a frame.
-    Beat tracking also drifts across librosa versions; motionkit is tested with
-    librosa 0.11.  Importing librosa is deferred to this call.
-    """
-    if variant not in BEAT_VARIANTS:
-        raise ParameterError(f"variant must be one of {BEAT_VARIANTS}, got {variant!r}")
-    sr = valid_fps(sr, name="sr")
-    fps = valid_fps(fps)
-    signal = np.asarray(audio)
-    if signal.ndim != 1 or signal.shape[0] < HOP_LENGTH or not np.issubdtype(signal.dtype, np.number):
-        raise ParameterError(
-            f"audio must be a mono signal of shape (n_samples,) with at least {HOP_LENGTH} samples, "
-            f"got shape {signal.shape}"
-        )
-    if not np.all(np.isfinite(signal)):
-        raise ParameterError("audio contains NaN or inf samples")
-    import librosa
-
-    signal = np.ascontiguousarray(signal, dtype=np.float32)
-    target_sr = HOP_LENGTH * fps
-    if abs(sr - target_sr) > 1e-6:
-        signal = librosa.resample(signal, orig_sr=sr, target_sr=target_sr)
-    if variant == "bailando":
-        _, percussive = librosa.effects.hpss(signal)
-        envelope = librosa.onset.onset_strength(y=percussive, sr=target_sr, aggregate=np.median)
-        _, beats = librosa.beat.beat_track(onset_envelope=envelope, sr=target_sr)
-    else:
-        envelope = librosa.onset.onset_strength(y=signal, sr=target_sr)
-        _, beats = librosa.beat.beat_track(
-            onset_envelope=envelope,
-            sr=target_sr,
-            hop_length=HOP_LENGTH,
-            start_bpm=120.0 if start_bpm is None else float(start_bpm),
-            tightness=100,
-        )
-    return np.asarray(beats, dtype=np.int64)

@@ -1,0 +1,236 @@
+"""Synthetic data in one place. AIST++-layout corpora: seeded, plausible SMPL dances plus click-track music.
+
+Used by ``motionkit demo``, the tests and ``benchmarks/bench_convert.py``.  A
+corpus folder looks like the real annotations::
+
+    ROOT/motions/{name}.pkl          smpl_poses (N, 72), smpl_trans (N, 3), smpl_scaling (1,), 60 FPS
+    ROOT/splits/crossmodal_{train,val,test}.txt
+    ROOT/ignore_list.txt             (one line carries a trailing space, as in EDGE's copy)
+    ROOT/music/{music_id}.wav        click track at the music id's BPM
+
+The dances are sums of beat-locked sinusoids on the main joints (knee bends,
+hip swings, arm waves, torso sway, head nods) with a per-dancer random style,
+a slowly turning and drifting root and a bounce on every beat -- not real
+choreography, but bodies that stand on their feet, face around, and move with
+the music, which is what the converter and the dance metrics need to see.
+"""
+
+from __future__ import annotations
+
+import pickle
+from pathlib import Path
+
+import numpy as np
+
+from .aist_names import music_tempo as music_bpm
+from .io import save_text
+
+__all__ = ["synthesize_dance", "click_track", "write_wav", "make_aist_corpus", "DEMO_MUSIC_IDS"]
+
+#: Music ids of the demo corpus (one per tempo family, incl. House's 5-BPM steps).
+DEMO_MUSIC_IDS = ("mBR0", "mPO2", "mHO3", "mJB5")
+
+
+def synthesize_dance(num_frames: int, *, bpm: float, seed: int, fps: float = 60.0) -> dict:
+    """One seeded SMPL dance in the AIST++ pickle layout.
+
+    Parameters
+    ----------
+    num_frames : int
+        Frames at ``fps``.
+    bpm : float
+        Tempo the motion is locked to.
+    seed : int
+        Seed of the dancer's style (amplitudes, phases, heading, scale).
+    fps : float
+        Frame rate (AIST++: 60).
+
+    Returns
+    -------
+    dict
+        ``smpl_poses`` (N, 72) float32 axis-angle, ``smpl_trans`` (N, 3)
+        float32 in the scaled world frame, ``smpl_scaling`` (1,) float32,
+        ``smpl_loss`` float.
+    """
+    rng = np.random.default_rng(seed)
+    t = np.arange(num_frames) / fps
+    beat = 2 * np.pi * bpm / 60.0 * t + rng.uniform(0, 2 * np.pi)
+    poses = np.zeros((num_frames, 24, 3))
+
+    def wave(amplitude, harmonic=1.0, phase=0.0):
+        return amplitude * np.sin(harmonic * beat + phase)
+
+    energy = rng.uniform(0.6, 1.2)
+    # Root: heading turns slowly, a little pitch with the groove.
+    yaw = rng.uniform(-np.pi, np.pi) + 0.8 * np.sin(2 * np.pi * t / rng.uniform(6, 12)) + wave(0.15, 0.25)
+    poses[:, 0, 1] = yaw
+    poses[:, 0, 0] = wave(0.08 * energy, 1.0, 0.3)
+    # Legs: alternating hip swings and knee bends, bent more on the beat.
+    side = rng.uniform(0.2, 0.5) * energy
+    poses[:, 1, 0] = -0.15 - wave(side, 0.5)
+    poses[:, 2, 0] = -0.15 + wave(side, 0.5)
+    poses[:, 1, 2] = wave(0.1, 0.5, 1.0) + 0.08
+    poses[:, 2, 2] = wave(0.1, 0.5, 1.0) - 0.08
+    bend = rng.uniform(0.3, 0.6) * energy
+    poses[:, 4, 0] = 0.25 + bend * (1 - np.cos(beat)) / 2 + np.maximum(wave(0.3, 0.5), 0)
+    poses[:, 5, 0] = 0.25 + bend * (1 - np.cos(beat)) / 2 + np.maximum(-wave(0.3, 0.5), 0)
+    poses[:, 7, 0] = -0.1 * (1 - np.cos(beat)) / 2
+    poses[:, 8, 0] = -0.1 * (1 - np.cos(beat)) / 2
+    # Torso sway and twist.
+    for joint, scale in ((3, 1.0), (6, 0.6), (9, 0.4)):
+        poses[:, joint, 0] = 0.1 * scale + wave(0.08 * scale * energy, 1.0, 0.5)
+        poses[:, joint, 1] = wave(0.2 * scale * energy, 0.5, 0.2)
+        poses[:, joint, 2] = wave(0.1 * scale * energy, 0.5, 1.3)
+    # Head nods on the beat.
+    poses[:, 12, 0] = wave(0.1, 1.0, 0.4)
+    poses[:, 15, 0] = wave(0.15 * energy, 1.0, 0.6)
+    # Arms: down from the T-pose, waving with the music; elbows bend.
+    arm = rng.uniform(0.4, 0.9) * energy
+    arm_phase = rng.uniform(0, np.pi)
+    poses[:, 16, 2] = -1.1 + wave(arm, 0.5, arm_phase)
+    poses[:, 17, 2] = 1.1 + wave(arm, 0.5, arm_phase + rng.choice([0.0, np.pi]))
+    poses[:, 16, 1] = wave(0.4 * energy, 1.0, 0.1)
+    poses[:, 17, 1] = wave(0.4 * energy, 1.0, 2.0)
+    poses[:, 18, 1] = -0.5 - (0.6 * energy) * (1 + np.sin(beat)) / 2
+    poses[:, 19, 1] = 0.5 + (0.6 * energy) * (1 + np.sin(beat + 1.0)) / 2
+    poses[:, 13, 2] = wave(0.1, 1.0)
+    poses[:, 14, 2] = -wave(0.1, 1.0)
+    # A little smooth per-joint noise so no two dancers are alike.
+    noise = rng.normal(0, 0.04, (num_frames // 15 + 2, 24, 3))
+    knots = np.linspace(0, num_frames - 1, len(noise))
+    smooth = np.stack(
+        [np.interp(np.arange(num_frames), knots, noise[:, j, k]) for j in range(24) for k in range(3)], axis=1
+    ).reshape(num_frames, 24, 3)
+    poses[:, 1:] += smooth[:, 1:]
+
+    # Root path: drift around the stage, bounce on the beat (pelvis ~0.9 m high).
+    heading = rng.uniform(0, 2 * np.pi)
+    drift = 0.5 * np.stack([np.sin(2 * np.pi * t / 9.0 + heading), np.sin(2 * np.pi * t / 13.0)], axis=1)
+    bounce = 0.04 * energy * np.cos(beat)
+    root_m = np.stack([drift[:, 0], 1.15 + bounce, drift[:, 1]], axis=1)
+    scaling = rng.uniform(80.0, 100.0)
+    return {
+        "smpl_poses": poses.reshape(num_frames, 72).astype(np.float32),
+        "smpl_trans": (root_m * scaling).astype(np.float32),
+        "smpl_scaling": np.array([scaling], dtype=np.float32),
+        "smpl_loss": float(rng.uniform(0.001, 0.01)),
+    }
+
+
+def click_track(seconds: float, *, bpm: float, sample_rate: int = 16000, seed: int = 0) -> np.ndarray:
+    """A click track (accented downbeats, a low kick on every beat, faint noise).
+
+    Returns
+    -------
+    np.ndarray, shape (round(seconds * sample_rate),), float32 in [-1, 1]
+    """
+    rng = np.random.default_rng(seed)
+    n = int(round(seconds * sample_rate))
+    signal = 0.003 * rng.standard_normal(n)
+    period = 60.0 / bpm
+    click_len = int(0.04 * sample_rate)
+    tau = np.arange(click_len) / sample_rate
+    for index, start in enumerate(np.arange(0.0, seconds, period)):
+        begin = int(round(start * sample_rate))
+        end = min(n, begin + click_len)
+        if begin >= n:
+            break
+        pitch = 1500.0 if index % 4 == 0 else 1000.0
+        click = np.sin(2 * np.pi * pitch * tau) * np.exp(-tau / 0.008)
+        kick = 0.8 * np.sin(2 * np.pi * 60.0 * tau) * np.exp(-tau / 0.03)
+        signal[begin:end] += (0.5 * click + kick)[: end - begin]
+    return np.clip(signal, -1, 1).astype(np.float32)
+
+
+def write_wav(path, signal: np.ndarray, sample_rate: int) -> None:
+    """Write a mono 16-bit PCM wav atomically."""
+    import io as _io
+
+    from scipy.io import wavfile
+
+    from .io import _atomic_write
+
+    buffer = _io.BytesIO()
+    wavfile.write(buffer, sample_rate, (np.clip(signal, -1, 1) * 32767).astype(np.int16))
+    _atomic_write(Path(path), lambda handle: handle.write(buffer.getvalue()))
+
+
+def make_aist_corpus(
+    root,
+    *,
+    durations=(9.0, 11.0, 8.0, 12.0, 10.0, 9.5, 10.5, 8.5),
+    music_ids=DEMO_MUSIC_IDS,
+    seed: int = 0,
+    fps: float = 60.0,
+    sample_rate: int = 16000,
+    music: bool = True,
+    num_val: int = 1,
+    num_test: int = 1,
+    num_ignored: int = 1,
+) -> dict:
+    """Write a synthetic AIST++-layout corpus.
+
+    Parameters
+    ----------
+    root : path
+        Folder to create (``motions/``, ``splits/``, ``ignore_list.txt``,
+        ``music/``).
+    durations : sequence of float
+        Seconds of each sequence (one sequence per entry).
+    music_ids : sequence of str
+        AIST music ids, assigned round-robin; the genre follows the music.
+    seed : int
+        Master seed (sequence ``i`` uses ``seed * 100003 + i``).
+    fps : float
+        Motion frame rate.
+    sample_rate : int
+        Sample rate of the click tracks.
+    music : bool
+        Write ``music/{music_id}.wav`` (long enough for its longest dance).
+    num_val, num_test, num_ignored : int
+        Sequences put in the val / test split and in the ignore list (the
+        others are train).
+
+    Returns
+    -------
+    dict
+        ``names`` (sorted), ``splits`` {name: split}, ``ignored`` (list),
+        ``music_ids`` {name: id}, ``frames`` {name: N}.
+    """
+    root = Path(root)
+    (root / "motions").mkdir(parents=True, exist_ok=True)
+    names, splits, music_of, frames = [], {}, {}, {}
+    longest = {}
+    for index, seconds in enumerate(durations):
+        music_id = music_ids[index % len(music_ids)]
+        genre = "g" + music_id[1:3]
+        situation = "sFM" if index % 5 == 4 else "sBM"
+        name = f"{genre}_{situation}_cAll_d{index % 30 + 1:02d}_{music_id}_ch{index + 1:02d}"
+        num_frames = max(1, int(round(seconds * fps)))
+        dance = synthesize_dance(num_frames, bpm=music_bpm(music_id), seed=seed * 100003 + index, fps=fps)
+        with open(root / "motions" / f"{name}.pkl", "wb") as handle:
+            pickle.dump(dance, handle, protocol=4)
+        names.append(name)
+        music_of[name] = music_id
+        frames[name] = num_frames
+        longest[music_id] = max(longest.get(music_id, 0.0), num_frames / fps)
+    order = sorted(names)
+    val = order[:num_val]
+    test = order[num_val : num_val + num_test]
+    ignored = order[num_val + num_test : num_val + num_test + num_ignored]
+    for name in order:
+        splits[name] = "val" if name in val else "test" if name in test else "train"
+    (root / "splits").mkdir(exist_ok=True)
+    for split in ("train", "val", "test"):
+        save_text(root / "splits" / f"crossmodal_{split}.txt",
+                  "".join(f"{n}\n" for n in order if splits[n] == split))
+    # As in EDGE's copy: the ignored names are also listed in a split, and one
+    # line carries a trailing space.
+    save_text(root / "ignore_list.txt", "".join(f"{n} \n" if i == 0 else f"{n}\n" for i, n in enumerate(ignored)))
+    if music:
+        (root / "music").mkdir(exist_ok=True)
+        for offset, (music_id, seconds) in enumerate(sorted(longest.items())):
+            signal = click_track(seconds + 1.0, bpm=music_bpm(music_id), sample_rate=sample_rate,
+                                 seed=seed * 7919 + offset)
+            write_wav(root / "music" / f"{music_id}.wav", signal, sample_rate)
+    return {"names": order, "splits": splits, "ignored": ignored, "music_ids": music_of, "frames": frames}
