@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import click
 
-from motionkit.exceptions import MotionkitError
-
 from .convert_cmd import _run
 
 _folder = click.Path(exists=True, file_okay=False)
@@ -40,15 +38,12 @@ def convert_humanml3d(out_dir, amass_root, humanact12, index_csv, texts_dir, spl
     of EricGuo5513/HumanML3D, quirks included (each --fix-* removes one).
     Writes new_joints/, new_joint_vecs/, texts/, Mean.npy/Std.npy (all clips,
     as the reference), the split lists, index.csv, errors.csv, manifest.json.
+    Library errors become one line (cli/entry.py).
     """
     from motionkit.convert.humanml3d import humanml3d_conversion
 
-    try:
-        conversion = humanml3d_conversion(
-            out_dir, amass=amass_root, humanact12=humanact12, index=index_csv, texts=texts_dir,
-            splits=splits_dir, body_models=body_models, fix_downsampling=fix_downsampling,
-            fix_gender=fix_gender, mirror=not no_mirror, raw_joints=raw_joints,
-            hands="fixed" if fix_hands else "humanml3d")
-        _run(conversion, jobs=jobs, overwrite=overwrite, quiet=quiet, source="humanml3d")
-    except MotionkitError as error:
-        raise click.ClickException(str(error)) from None
+    conversion = humanml3d_conversion(
+        amass_root, out_dir, humanact12=humanact12, index=index_csv, texts=texts_dir, splits=splits_dir,
+        body_models=body_models, fix_downsampling=fix_downsampling, fix_gender=fix_gender, mirror=not no_mirror,
+        raw_joints=raw_joints, hands="fixed" if fix_hands else "humanml3d")
+    _run(conversion, jobs=jobs, overwrite=overwrite, quiet=quiet, source="humanml3d")

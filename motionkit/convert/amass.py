@@ -27,7 +27,7 @@ import numpy as np
 
 from ..body import load_body_model, smplh_joints
 from ..exceptions import MotionkitError
-from .runner import InputError
+from .dataset import InputError
 
 __all__ = ["AmassMotion", "read_amass", "model_gender", "SmplhModels", "amass_joints", "Z_UP_TO_Y_UP",
            "REFERENCE_NUM_BETAS"]

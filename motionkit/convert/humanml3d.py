@@ -28,17 +28,19 @@ import csv
 import io
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 
 from ..exceptions import MotionkitError
 from ..features.mirror import mirror_caption_lines, mirror_joints, mirror_name
 from .amass import SmplhModels, amass_joints, model_gender, read_amass
-from .runner import Conversion, InputError, Sequence, sha256_file
+from ..util import sha256_file
+from .dataset import Clip, Conversion, Dataset, DatasetScan, InputError, Motion
 
-__all__ = ["REFERENCE_TRIMS", "IndexRow", "read_index_csv", "reference_trim_frames", "clip_source_frames",
-           "amass_clip", "humanact12_clip", "load_humanml3d_motion", "humanml3d_conversion", "resolve_source", "streamed_mean_std",
-           "HUMANML3D_FPS"]
+__all__ = ["DATASET", "HumanML3DOptions", "HumanML3DLoader", "scan", "humanml3d_conversion", "REFERENCE_TRIMS",
+           "IndexRow", "read_index_csv", "reference_trim_frames", "clip_source_frames", "amass_clip",
+           "humanact12_clip", "resolve_source", "streamed_mean_std", "HUMANML3D_FPS"]
 
 HUMANML3D_FPS = 20
 #: Seconds cut from the start of every AMASS clip whose ``source_path``
@@ -209,22 +211,66 @@ def _captions(extra: dict) -> list:
     return mirror_caption_lines(lines) if extra["mirror"] else lines
 
 
-def load_humanml3d_motion(sequence, raw: bytes, context: dict):
-    """The runner's ``load_motion`` for one clip (or its mirror ``M{name}``)."""
-    extra = sequence.extra
-    row = extra["row"]
-    if row.is_humanact12:
-        joints = humanact12_clip(raw, path=sequence.input_name)
-    else:
-        motion = read_amass(raw, path=sequence.input_name)
-        gender = model_gender(motion.gender, rule="fixed" if context["fix_gender"] else "humanml3d")
-        model = context["models"].get(gender)
-        joints = amass_clip(motion, model, row, fix_downsampling=context["fix_downsampling"],
-                            num_joints=52 if context["raw_joints"] else 22, path=sequence.input_name)
-    if extra["mirror"]:
-        joints = mirror_joints(joints, hands=context["hands"])
-    extras = {"joints": joints} if context["raw_joints"] else {}
-    return joints, float(HUMANML3D_FPS), extras, _captions(extra)
+@dataclass(frozen=True)
+class HumanML3DOptions:
+    """Options of a HumanML3D build (the dataset root is the AMASS folder).
+
+    Attributes
+    ----------
+    index, texts : path
+        HumanML3D's ``index.csv`` and ``texts/``.
+    body_models : path
+        SMPL-H files: ``{male,female}/model.npz`` or ``SMPLH_{MALE,FEMALE}.pkl``.
+    humanact12 : path, optional
+        HumanAct12 joint files (``*.npy``, (T, 24, 3), y-up, 20 FPS).
+    splits : path, optional
+        Folder of ``train.txt`` / ``val.txt`` / ``test.txt``.
+    fix_downsampling, fix_gender : bool
+        The fixes of the module docstring (``False`` reproduces the reference).
+    hands : {"humanml3d", "fixed"}
+        Finger pairing when mirroring 52-joint ``joints/``.
+    mirror : bool
+        Also write the mirrored copies ``M{name}``.
+    raw_joints : bool
+        Also write ``joints/{name}.npy``: the 52 SMPL-H joints (the reference's
+        intermediate ``joints/`` folder).
+    """
+
+    index: Path
+    texts: Path
+    body_models: Path
+    humanact12: Path | None = None
+    splits: Path | None = None
+    fix_downsampling: bool = False
+    fix_gender: bool = False
+    hands: Literal["humanml3d", "fixed"] = "humanml3d"
+    mirror: bool = True
+    raw_joints: bool = False
+
+
+@dataclass(eq=False)
+class HumanML3DLoader:
+    """``loader(clip, raw) -> Motion`` of one clip (or its mirror ``M{name}``); picklable."""
+
+    models: SmplhModels
+    fix_downsampling: bool
+    fix_gender: bool
+    raw_joints: bool
+    hands: str
+
+    def __call__(self, clip: Clip, raw: bytes) -> Motion:
+        row = clip.extra["row"]
+        if row.is_humanact12:
+            joints = humanact12_clip(raw, path=clip.input_name)
+        else:
+            motion = read_amass(raw, path=clip.input_name)
+            gender = model_gender(motion.gender, rule="fixed" if self.fix_gender else "humanml3d")
+            joints = amass_clip(motion, self.models.get(gender), row, fix_downsampling=self.fix_downsampling,
+                                num_joints=52 if self.raw_joints else 22, path=clip.input_name)
+        if clip.extra["mirror"]:
+            joints = mirror_joints(joints, hands=self.hands)
+        extra = {"joints": joints} if self.raw_joints else {}
+        return Motion(joints=joints, fps=float(HUMANML3D_FPS), captions=_captions(clip.extra), extra_arrays=extra)
 
 
 def resolve_source(source_path: str, *, amass: Path, humanact12: Path | None):
@@ -277,66 +323,58 @@ def _row_sequences(row: IndexRow, dirs: dict, membership: dict, mirror: bool) ->
     sequences = []
     for is_mirror in (False, True) if mirror else (False,):
         name = mirror_name(row.name) if is_mirror else row.name
-        sequences.append(Sequence(
+        sequences.append(Clip(
             seq_id=name, input_path=str(path or ""), input_name=relative, split=membership.get(name, ""),
             extra={"row": row, "mirror": is_mirror, "text": str(text), "mirror_text": str(mirror_text)},
             error=error))
     return sequences
 
 
-def humanml3d_conversion(out, *, amass, index, texts, body_models, humanact12=None, splits=None,
-                         fix_downsampling: bool = False, fix_gender: bool = False, mirror: bool = True,
-                         raw_joints: bool = False, hands: str = "humanml3d") -> Conversion:
-    """Describe the HumanML3D build for :func:`run_conversion` (see the module docstring).
-
-    Parameters
-    ----------
-    out : path
-        Output folder.
-    amass, humanact12 : path
-        AMASS root (``<sub-dataset>/<subject>/*_poses.npz``) and the HumanAct12
-        joint files (``*.npy``, (T, 24, 3), y-up, 20 FPS).
-    index, texts, splits : path
-        HumanML3D's ``index.csv``, ``texts/`` and the folder of
-        ``train/val/test.txt``.
-    body_models : path
-        SMPL-H files: ``{male,female}/model.npz`` or ``SMPLH_{MALE,FEMALE}.pkl``.
-    fix_downsampling, fix_gender, hands
-        The fixes of the module docstring (defaults reproduce the reference).
-    mirror : bool
-        Also write the mirrored copies ``M{name}`` (the reference does).
-    raw_joints : bool
-        Also write ``joints/{name}.npy``: the 52 SMPL-H joints of the clip at
-        20 FPS (the reference's intermediate ``joints/`` folder).
-    """
-    dirs = {"amass": Path(amass), "humanact12": Path(humanact12) if humanact12 else None,
-            "texts": Path(texts)}
-    for label, folder in (("AMASS", dirs["amass"]), ("texts", dirs["texts"]), ("body models", Path(body_models))):
-        if not folder.is_dir():
-            raise MotionkitError(f"the {label} folder {folder} does not exist")
-    rows = read_index_csv(index)
-    membership, inputs, warnings = _read_splits(Path(splits) if splits else None)
-    inputs["index.csv"] = sha256_file(index)
-    models = SmplhModels(body_models)
+def _record_inputs(options: HumanML3DOptions, rows: list, models: SmplhModels, inputs: dict) -> None:
+    inputs["index.csv"] = sha256_file(options.index)
     for gender in ("male", "female", "neutral"):
         path = models.path(gender)
         if path is not None:
             inputs[f"body_models/{path.relative_to(models.folder).as_posix()}"] = sha256_file(path)
-    sequences = [seq for row in rows for seq in _row_sequences(row, dirs, membership, mirror)]
     for row in rows:
-        text = dirs["texts"] / f"{row.name}.txt"
-        if text.is_file():
-            inputs[f"texts/{row.name}.txt"] = sha256_file(text)
-    options = {"fix_downsampling": bool(fix_downsampling), "fix_gender": bool(fix_gender), "mirror": bool(mirror),
-               "raw_joints": bool(raw_joints), "hands": hands, "resample": "stride"}
-    context = {"models": models, "fix_downsampling": bool(fix_downsampling), "fix_gender": bool(fix_gender),
-               "raw_joints": bool(raw_joints), "hands": hands, "statistics_from": "all",
-               "statistics": streamed_mean_std,
-               "layout_extra": {"joints": "(T, 52, 3) float32 SMPL-H joints at 20 FPS (--raw-joints)"}}
-    folders = tuple(p for p in (dirs["amass"], dirs["humanact12"], dirs["texts"], Path(body_models)) if p)
-    return Conversion(source="humanml3d", root=dirs["amass"], out=Path(out), sequences=sequences, tracks={},
-                      options=options, load_motion=load_humanml3d_motion, context=context, inputs=inputs,
-                      input_folders=folders, warnings=warnings)
+        for name in (row.name, mirror_name(row.name)):
+            text = Path(options.texts) / f"{name}.txt"
+            if text.is_file():
+                inputs[f"texts/{name}.txt"] = sha256_file(text)
+
+
+def scan(root: Path, options: HumanML3DOptions) -> DatasetScan:
+    """Scan an AMASS root and HumanML3D's ``index.csv``: one clip per row (+ its mirror)."""
+    dirs = {"amass": Path(root), "humanact12": Path(options.humanact12) if options.humanact12 else None,
+            "texts": Path(options.texts)}
+    for label, folder in (("texts", dirs["texts"]), ("body models", Path(options.body_models))):
+        if not folder.is_dir():
+            raise MotionkitError(f"the {label} folder {folder} does not exist")
+    if options.hands not in ("humanml3d", "fixed"):
+        raise MotionkitError(f"hands must be 'humanml3d' or 'fixed', got {options.hands!r}")
+    rows = read_index_csv(options.index)
+    membership, inputs, warnings = _read_splits(Path(options.splits) if options.splits else None)
+    models = SmplhModels(options.body_models)
+    _record_inputs(options, rows, models, inputs)
+    clips = [clip for row in rows for clip in _row_sequences(row, dirs, membership, options.mirror)]
+    recorded = {"fix_downsampling": options.fix_downsampling, "fix_gender": options.fix_gender,
+                "hands": options.hands, "mirror": options.mirror, "raw_joints": options.raw_joints,
+                "resample": "stride", "statistics": "all clips (cal_mean_variance)"}
+    loader = HumanML3DLoader(models, options.fix_downsampling, options.fix_gender, options.raw_joints,
+                             options.hands)
+    folders = tuple(p for p in (dirs["amass"], dirs["humanact12"], dirs["texts"], Path(options.body_models)) if p)
+    layout = {"joints": "(T, 52, 3) float32 SMPL-H joints at 20 FPS, the reference's joints/ (--raw-joints)"} \
+        if options.raw_joints else {}
+    return DatasetScan(clips=clips, tracks={}, loader=loader, options=recorded, inputs=inputs,
+                       input_folders=folders, warnings=warnings, layout=layout, statistics_split="all")
+
+
+DATASET = Dataset(name="humanml3d", options=HumanML3DOptions, scan=scan)
+
+
+def humanml3d_conversion(amass, out, **options) -> Conversion:
+    """Scan an AMASS root + HumanML3D's index and describe the build (keywords: :class:`HumanML3DOptions`)."""
+    return DATASET.conversion(amass, out, **options)
 
 
 def streamed_mean_std(paths):
