@@ -56,6 +56,8 @@ _COMMON_OPTIONS = [
                       "linear interpolation of positions otherwise (30->20)."),
     click.option("--no-audio", "no_audio", is_flag=True, help="Do not compute audio_features/."),
     click.option("--quiet", "-q", is_flag=True, help="No progress bars."),
+    click.option("--mirror", is_flag=True, help="Also write a mirrored copy M{id} of every clip (HumanML3D's "
+                                                "swap_left_right; same music and split)."),
 ]
 
 
@@ -88,15 +90,18 @@ def dataset_command(dataset_name: str, command_name: str, *, short_help: str, do
     become one line in :mod:`.entry`.
     """
 
-    def command(root, out_dir, jobs, overwrite, quiet, **options):
+    def command(root, out_dir, jobs, overwrite, quiet, mirror, **options):
         import dataclasses
 
         from motionkit.convert import DATASETS
+        from motionkit.convert.mirroring import with_mirrors
 
         dataset = DATASETS[dataset_name]
         fields = {f.name for f in dataclasses.fields(dataset.options)}
         options["audio"] = not options.pop("no_audio")
         conversion = dataset.conversion(root, out_dir, **{k: v for k, v in options.items() if k in fields})
+        if mirror:
+            conversion.scan = with_mirrors(conversion.scan)
         _run(conversion, jobs=jobs, overwrite=overwrite, quiet=quiet, source=dataset_name)
 
     command.__doc__ = doc

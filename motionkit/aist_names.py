@@ -121,13 +121,15 @@ def music_id_of(name: str) -> str | None:
 
     Accepts ``mBR0``, ``gBR_sBM_cAll_d04_mBR0_ch01`` and
     ``path/gBR_sBM_cAll_d04_mBR0_ch01.npy`` (the part before the first dot of the
-    last path component).  Any other name -- e.g. a FACT-protocol prediction
+    last path component), and mirrored copies ``MgBR_sBM_cAll_d04_mBR0_ch01``.  Any other name -- e.g. a FACT-protocol prediction
     ``take_01_dancer_02_main_v2`` -- has no music id.
     """
     stem = str(name).replace("\\", "/").rsplit("/", 1)[-1].split(".", 1)[0]
     if music_tempo(stem) is not None:
         return stem
     parsed = parse_sequence_name(stem)
+    if parsed is None and stem.startswith("M"):  # a mirrored copy M{name} (--mirror) keeps its music
+        parsed = parse_sequence_name(stem[1:])
     if parsed is not None and music_tempo(parsed.music_id) is not None:
         return parsed.music_id
     return None
