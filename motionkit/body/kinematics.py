@@ -177,7 +177,8 @@ def smplh_joints(poses, *, rest_joints, parents=SMPLH_PARENTS_52, translation=No
     poses : array_like, shape (T, 156) or (T, 52, 3)
         SMPL-H axis-angle poses (radians): ``[0:3]`` root orientation,
         ``[3:66]`` the 21 body joints, ``[66:156]`` the 30 hand joints
-        (left hand first), the layout of AMASS ``poses``.
+        (left hand first), the layout of AMASS ``poses``.  ``3 * num_joints``
+        columns are enough.
     rest_joints : array_like, shape (52, 3)
         Rest joints for the subject's shape, e.g.
         ``load_body_model(".../male/model.npz").rest_joints(betas[:10])``.
@@ -199,7 +200,7 @@ def smplh_joints(poses, *, rest_joints, parents=SMPLH_PARENTS_52, translation=No
     if not 1 <= num_joints <= 52:
         raise ParameterError(f"num_joints must be in 1..52, got {num_joints}")
     return forward_kinematics(
-        _poses_as_axis_angle(poses, 52, "poses")[:, :num_joints],
+        _poses_as_axis_angle(poses, num_joints, "poses"),
         rest_joints=rest_joints,
         parents=np.asarray(parents)[:num_joints],
         translation=translation,

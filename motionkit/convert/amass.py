@@ -46,10 +46,12 @@ class AmassMotion:
 
     Attributes
     ----------
-    poses : np.ndarray, shape (T, 156), float64
-        SMPL-H axis-angle poses, radians.
-    trans : np.ndarray, shape (T, 3), float64
-        Root translation, metres, z-up.
+    poses : np.ndarray, shape (T, 156)
+        SMPL-H axis-angle poses, radians, in the file's dtype (float32 or
+        float64; not yet checked for NaN: :func:`amass_joints` checks the
+        frames it poses).
+    trans : np.ndarray, shape (T, 3)
+        Root translation, metres, z-up, in the file's dtype.
     betas : np.ndarray, shape (B,), float64
     gender : str or bytes
         As stored (``bytes`` in some real files).
@@ -72,6 +74,13 @@ def _member(archive, keys, name: str, path: str):
             except ValueError:
                 raise InputError(f"{path}: member {key!r} is a pickled object array (refused)") from None
     raise InputError(f"{path}: no {name} member (looked for {', '.join(keys)})")
+
+
+def _float_array(value, name: str, path: str) -> np.ndarray:
+    value = np.asarray(value)
+    if value.dtype.kind not in "fiu":
+        raise InputError(f"{path}: {name} must be numeric, got dtype {value.dtype}")
+    return value
 
 
 def _as_gender(value, path: str):
@@ -97,8 +106,9 @@ def read_amass(raw, *, path: str = "<bytes>") -> AmassMotion:
         raise InputError(f"{path}: not a readable .npz file ({type(error).__name__}: {error})") from None
     with archive:
         try:
-            poses = np.asarray(_member(archive, ("poses",), "poses", path), dtype=np.float64)
-            trans = np.asarray(_member(archive, _TRANS_KEYS, "translation", path), dtype=np.float64)
+            # Kept in the stored dtype: only the frames a clip uses are converted (and checked) later.
+            poses = _float_array(_member(archive, ("poses",), "poses", path), "poses", path)
+            trans = _float_array(_member(archive, _TRANS_KEYS, "translation", path), "trans", path)
             betas = np.asarray(_member(archive, ("betas",), "betas", path), dtype=np.float64).reshape(-1)
             gender = _as_gender(_member(archive, ("gender",), "gender", path), path)
             fps_value = np.asarray(_member(archive, _FPS_KEYS, "frame rate", path))
@@ -113,9 +123,8 @@ def read_amass(raw, *, path: str = "<bytes>") -> AmassMotion:
         raise InputError(f"{path}: trans must have shape ({len(poses)}, 3), got {trans.shape}")
     if fps_value.size != 1 or fps_value.dtype.kind not in "fiu" or not (0 < float(fps_value) < 1e5):
         raise InputError(f"{path}: the frame rate must be a positive number, got {fps_value!r}")
-    for name, array in (("poses", poses), ("trans", trans), ("betas", betas)):
-        if not np.all(np.isfinite(array)):
-            raise InputError(f"{path}: {name} contains NaN or inf values")
+    if not np.all(np.isfinite(betas)):
+        raise InputError(f"{path}: betas contains NaN or inf values")
     return AmassMotion(poses=poses, trans=trans, betas=betas, gender=gender, fps=float(fps_value))
 
 
@@ -199,6 +208,10 @@ def amass_joints(motion: AmassMotion, model, *, frames=None, num_joints: int = 5
     """
     frames = slice(None) if frames is None else np.asarray(frames)
     betas = motion.betas[:REFERENCE_NUM_BETAS]
-    joints = smplh_joints(motion.poses[frames], rest_joints=model.rest_joints(betas), parents=model.parents,
-                          translation=motion.trans[frames], num_joints=num_joints)
+    poses = np.asarray(motion.poses[frames, : 3 * num_joints], dtype=np.float64)
+    trans = np.asarray(motion.trans[frames], dtype=np.float64)
+    if not (np.all(np.isfinite(poses)) and np.all(np.isfinite(trans))):
+        raise InputError("poses or trans contain NaN or inf values in the frames of the clip")
+    joints = smplh_joints(poses, rest_joints=model.rest_joints(betas), parents=model.parents,
+                          translation=trans, num_joints=num_joints)
     return joints @ Z_UP_TO_Y_UP
