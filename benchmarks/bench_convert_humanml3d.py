@@ -22,6 +22,7 @@ runs ~24 files/s (EricGuo5513/HumanML3D#122) = ~20 min for 29,228 files.
 from __future__ import annotations
 
 import argparse
+import os
 import resource
 import shutil
 import sys
@@ -106,6 +107,11 @@ def make_corpus(root: Path, scale: float, seed: int = 0) -> dict:
     return {"amass_files": num_files, "hours": float(seconds.sum() / 3600), "rows": len(rows)}
 
 
+def _cpu_seconds() -> float:
+    return sum(resource.getrusage(who).ru_utime + resource.getrusage(who).ru_stime
+               for who in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN))
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--scale", type=float, default=0.1, help="fraction of the full corpus (1 = AMASS-sized)")
@@ -126,16 +132,22 @@ def main(argv=None) -> int:
     conversion = humanml3d_conversion(corpus / "amass", out, humanact12=corpus / "humanact12",
                                       index=corpus / "index.csv", texts=corpus / "texts", splits=corpus / "splits",
                                       body_models=MODELS)
+    cpu_before = _cpu_seconds()
     started = time.perf_counter()
     result = run_conversion(conversion, jobs=args.jobs)
     seconds = time.perf_counter() - started
+    cpu = _cpu_seconds() - cpu_before
     clips = result.counts.ok
     peak = max(resource.getrusage(who).ru_maxrss for who in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN))
     print(f"motionkit: {clips} clips ({result.counts.failed} failed) in {seconds:.1f} s "
           f"= {clips / seconds:.0f} clips/s on {args.jobs} workers; peak RSS of one process {peak / 1024:.0f} MiB")
     full_clips = clips / args.scale
     print(f"extrapolated to full scale (x{1 / args.scale:g}, linear): {full_clips:.0f} clips in "
-          f"{seconds / args.scale / 60:.1f} min (goal: < 5 min)")
+          f"{seconds / args.scale / 60:.1f} min wall as measured (goal: < 5 min)")
+    # On a shared machine the wall time depends on the other load; the CPU time does not.
+    print(f"CPU time (all processes): {cpu:.1f} s -> {cpu / args.scale / 60:.1f} CPU-min at full scale = "
+          f"{cpu / args.scale / 60 / args.jobs:.1f} min on {args.jobs} dedicated cores "
+          f"(load average now {os.getloadavg()[0]:.1f})")
     started = time.perf_counter()
     rerun = run_conversion(humanml3d_conversion(corpus / "amass", out, humanact12=corpus / "humanact12",
                                                 index=corpus / "index.csv", texts=corpus / "texts",

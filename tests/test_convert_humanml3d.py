@@ -216,3 +216,24 @@ def test_index_csv_errors(tmp_path):
     bad.write_text("source_path,start_frame,end_frame,new_name\nx.npy,0,a,000001.npy\n")
     with pytest.raises(Exception, match="must be integers"):
         read_index_csv(bad)
+
+
+def test_real_index_csv_rows_resolve(humanml3d_dir, tmp_path):
+    from motionkit.convert.humanml3d import reference_trim_frames, resolve_source
+
+    rows = read_index_csv(humanml3d_dir / "index.csv")
+    assert len(rows) == 14616 and rows[0].name == "000000"
+    amass, humanact12 = tmp_path / "amass", tmp_path / "ha12"
+    (amass / "KIT" / "3").mkdir(parents=True)
+    (amass / "KIT" / "3" / "kick_high_left02_poses.npz").write_bytes(b"")
+    humanact12.mkdir()
+    (humanact12 / "P11G01R02F1812T1847A0402.npy").write_bytes(b"")
+    first, second = rows[0], rows[1]
+    assert resolve_source(first.source_path, amass=amass, humanact12=humanact12) == (
+        amass / "KIT" / "3" / "kick_high_left02_poses.npz", "KIT/3/kick_high_left02_poses.npz")
+    assert second.is_humanact12 and resolve_source(second.source_path, amass=amass, humanact12=humanact12) == (
+        humanact12 / "P11G01R02F1812T1847A0402.npy", "humanact12/P11G01R02F1812T1847A0402.npy")
+    assert sum(row.is_humanact12 for row in rows) == 1191
+    trims = {reference_trim_frames(row.source_path) for row in rows if not row.is_humanact12}
+    assert trims == {0, 10, 20, 60}  # none, Transitions_mocap 0.5 s, TotalCapture/MPI_Limits 1 s, 3 s
+    assert all(row.start_frame >= 0 and (row.end_frame > row.start_frame or row.is_humanact12) for row in rows)
