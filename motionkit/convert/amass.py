@@ -117,7 +117,8 @@ def read_amass(raw, *, path: str = "<bytes>") -> AmassMotion:
         except Exception as error:  # a damaged member inside a valid zip
             raise InputError(f"{path}: cannot read a member ({type(error).__name__}: {error})") from None
     if poses.ndim != 2 or poses.shape[1] != 156:
-        hint = " (an SMPL-X file: HumanML3D is built from the SMPL-H release)" if poses.ndim == 2 and poses.shape[1] == 165 else ""
+        smplx = poses.ndim == 2 and poses.shape[1] == 165
+        hint = " (an SMPL-X file: HumanML3D is built from the SMPL-H release)" if smplx else ""
         raise InputError(f"{path}: poses must have shape (T, 156) (SMPL-H), got {poses.shape}{hint}")
     if trans.shape != (len(poses), 3):
         raise InputError(f"{path}: trans must have shape ({len(poses)}, 3), got {trans.shape}")
