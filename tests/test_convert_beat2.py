@@ -184,3 +184,34 @@ def test_body_model_gives_shape_aware_rest_joints(beat_root, smplx_model_file, t
 def test_stride_is_refused_for_30_fps(beat_root, tmp_path):
     with pytest.raises(MotionkitError, match="stride"):
         beat_conversion(beat_root, tmp_path / "out", resample="stride")
+
+
+def test_second_body_model_in_one_process_gets_its_own_rest_joints(beat_root, smplx_model_file, tmp_path):
+    """Rest joints were once cached on the betas alone: a second --body-model got the first one's joints."""
+    path_a, model_a = smplx_model_file
+    rng = np.random.default_rng(3)
+    model_b = dict(model_a, v_template=model_a["v_template"] + rng.normal(0, 0.03, model_a["v_template"].shape))
+    path_b = tmp_path / "model_b" / "SMPLX_NEUTRAL_2020.npz"
+    path_b.parent.mkdir()
+    np.savez(path_b, **model_b)
+    outputs = {}
+    for name, path in (("a", path_a), ("b", path_b)):  # jobs=1: both in this process
+        run_conversion(beat_conversion(beat_root, tmp_path / name, audio=False, body_model=path), jobs=1)
+        outputs[name] = {clip: np.load(tmp_path / name / "new_joint_vecs" / f"{clip}.npy") for clip in CLIPS}
+    for clip in CLIPS:
+        data = np.load(beat_root / "smplxflame_30" / f"{clip}.npz")
+        for name, model in (("a", model_a), ("b", model_b)):
+            rest = model["J_regressor"] @ (model["v_template"] + model["shapedirs"][:, :, :300] @ data["betas"])
+            joints_30 = reference_fk(data["poses"][:, :66].reshape(-1, 22, 3), rest[:22], SMPL_PARENTS_24[:22],
+                                     data["trans"])
+            np.testing.assert_allclose(outputs[name][clip], joints_to_hml263(to_20fps(joints_30)), atol=1e-4)
+        # The two bodies must give visibly different features, or this test could not fail.
+        assert np.abs(outputs["a"][clip] - outputs["b"][clip]).max() > 1e-2
+
+
+def test_without_body_model_the_measured_approximation_is_stated(beat_root, tmp_path):
+    conversion = beat_conversion(beat_root, tmp_path / "out", audio=False)
+    assert any("2.7 cm on average and 10 cm at worst" in warning for warning in conversion.warnings)
+    run_conversion(conversion, jobs=1)
+    manifest = json.loads((tmp_path / "out" / "manifest.json").read_text())
+    assert "2.7 cm on average and 10 cm at worst" in manifest["options"]["body_model"]["approximation_error"]

@@ -27,6 +27,7 @@ of worker processes or on the order in which they finish.
 from __future__ import annotations
 
 import json
+import re
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -108,6 +109,16 @@ def _our_folders(conversion: Conversion) -> list:
             f"{STATE_DIR}/audio"]
 
 
+#: An output id: a file stem that every list and reader accepts (``\Z``: no trailing newline).
+_OUTPUT_ID = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.+-]*\Z")
+
+
+def _check_id(clip: Clip) -> None:
+    if clip.error is None and not _OUTPUT_ID.match(clip.seq_id):
+        clip.error = (f"the name {clip.seq_id!r} cannot be an output id (letters, digits and _ . + - only, "
+                      "starting with a letter or digit)")
+
+
 def _runnable(conversion: Conversion) -> tuple[list, list]:
     """Clips sorted by id, and those to run (pending, no scan error, audio file present)."""
     clips = sorted(conversion.scan.clips, key=lambda c: c.seq_id)
@@ -116,7 +127,8 @@ def _runnable(conversion: Conversion) -> tuple[list, list]:
         duplicates = sorted({i for i in ids if ids.count(i) > 1})
         raise MotionkitError(f"several input files map to the same output id: {', '.join(duplicates[:5])}")
     tracks = conversion.scan.tracks
-    for clip in clips:  # a missing audio file is known before any work
+    for clip in clips:  # a bad name or a missing audio file is known before any work
+        _check_id(clip)
         if clip.status == "pending" and clip.error is None and clip.track is not None \
                 and not Path(tracks[clip.track].path).is_file():
             clip.error = f"missing audio file {tracks[clip.track].path}"

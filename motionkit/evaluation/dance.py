@@ -48,7 +48,9 @@ from pathlib import Path
 import numpy as np
 
 from ..exceptions import ParameterError
-from ..features.beats import aist_music_tempo, kinematic_beats, music_beats
+from ..aist_names import music_id_of, music_tempo
+from ..audio.beats import music_beats
+from ..features.beats import kinematic_beats
 from ..features.geometric import geometric_features
 from ..features.kinetic import kinetic_features
 from ..features.resample import resample
@@ -278,16 +280,9 @@ def reference_bank(paths, *, protocol: str = "bailando", num_joints: int | None 
     return {"ids": list(paths), "kinetic": np.stack(kinetic), "geometric": np.stack(geometric)}
 
 
-def _music_id(clip_id: str) -> str | None:
-    fields = clip_id.split("_")
-    if len(fields) > 4 and len(fields[4]) == 4 and fields[4].startswith("m"):
-        return fields[4]
-    return None
-
-
 def _find_music(music_dir: Path, clip_id: str) -> Path:
     candidates = [clip_id]
-    music_id = _music_id(clip_id)
+    music_id = music_id_of(clip_id)
     if music_id is not None:
         candidates.append(music_id)
     tried = []
@@ -327,7 +322,9 @@ def _beats_of_music(path: Path, protocol: str, clip_id: str) -> np.ndarray:
     except Exception as error:  # librosa / soundfile raise many types for a bad file
         raise ParameterError(f"{path}: cannot read audio ({error})") from None
     if protocol == "fact":
-        start_bpm = aist_music_tempo(clip_id) if _music_id(clip_id) else None
+        # A name without an AIST music id (e.g. take_01_dancer_02_main_v2) gets librosa's default prior.
+        music_id = music_id_of(clip_id)
+        start_bpm = music_tempo(music_id) if music_id is not None else None
         return music_beats(audio, sr=sr, fps=METRIC_FPS, variant="fact", start_bpm=start_bpm).astype(np.float64)
     return music_beats(audio, sr=sr, fps=METRIC_FPS, variant="bailando").astype(np.float64)
 
