@@ -121,7 +121,8 @@ def music_id_of(name: str) -> str | None:
 
     Accepts ``mBR0``, ``gBR_sBM_cAll_d04_mBR0_ch01`` and
     ``path/gBR_sBM_cAll_d04_mBR0_ch01.npy`` (the part before the first dot of the
-    last path component), and mirrored copies ``MgBR_sBM_cAll_d04_mBR0_ch01``.  Any other name -- e.g. a FACT-protocol prediction
+    last path component), and mirrored copies ``MgBR_sBM_cAll_d04_mBR0_ch01``
+    (``--mirror``).  Any other name -- e.g. a FACT-protocol prediction
     ``take_01_dancer_02_main_v2`` -- has no music id.
     """
     stem = str(name).replace("\\", "/").rsplit("/", 1)[-1].split(".", 1)[0]
