@@ -237,3 +237,15 @@ def test_real_index_csv_rows_resolve(humanml3d_dir, tmp_path):
     trims = {reference_trim_frames(row.source_path) for row in rows if not row.is_humanact12}
     assert trims == {0, 10, 20, 60}  # none, Transitions_mocap 0.5 s, TotalCapture/MPI_Limits 1 s, 3 s
     assert all(row.start_frame >= 0 and (row.end_frame > row.start_frame or row.is_humanact12) for row in rows)
+
+
+def test_two_workers_give_identical_files(converted, build_dir, tmp_path):
+    out = tmp_path / "out2"
+    args = ["convert", "humanml3d", str(out), "--amass", str(build_dir / "inputs" / "amass"), "--humanact12",
+            str(build_dir / "inputs" / "humanact12"), "--index", str(build_dir / "inputs" / "index.csv"),
+            "--texts", str(build_dir / "inputs" / "texts"), "--splits", str(build_dir / "inputs" / "splits"),
+            "--body-models", str(build_dir / "inputs" / "body_models"), "-j", "2", "-q", "--raw-joints"]
+    assert CliRunner().invoke(cli, args).exit_code == 0
+    for path in sorted(converted.glob("*/*.npy")) + [converted / "Mean.npy", converted / "Std.npy"]:
+        relative = path.relative_to(converted)
+        assert (out / relative).read_bytes() == path.read_bytes(), relative
