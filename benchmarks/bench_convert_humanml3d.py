@@ -14,9 +14,11 @@ each run converts into a fresh WORKDIR/out.  Files are streamed: each worker
 holds one AMASS file at a time, and Mean/Std are accumulated file by file, so
 memory does not grow with the corpus (peak RSS is printed).
 
-Reference for scale (not re-run here): ``raw_pose_processing`` "will take a few
-hours" (its notebook; users report up to days on CPU) and ``motion_representation``
-runs ~24 files/s (EricGuo5513/HumanML3D#122) = ~20 min for 29,228 files.
+Reference for scale (not part of this script; docs/converters.md says how it was
+timed once): on 60 files of this corpus with real-sized (6,890-vertex) synthetic
+SMPL-H files the notebooks took 0.30 CPU-s per AMASS file (``raw_pose_processing``)
+plus 21 ms per clip (``motion_representation``) = about 65 CPU-min at full scale in
+one process; its notebook says "a few hours" on real data.
 """
 
 from __future__ import annotations
@@ -153,8 +155,8 @@ def main(argv=None) -> int:
                                                 index=corpus / "index.csv", texts=corpus / "texts",
                                                 splits=corpus / "splits", body_models=MODELS), jobs=args.jobs)
     print(f"rerun (resume): {rerun.resumed} resumed in {time.perf_counter() - started:.1f} s")
-    print("reference (published, not re-run): raw_pose_processing 'a few hours', motion_representation "
-          "~24 files/s = ~20 min for 29,228 files")
+    print("reference (timed once, docs/converters.md): ~65 CPU-min at full scale in one process "
+          "(0.30 CPU-s per AMASS file + 21 ms per clip)")
     return 0
 
 
