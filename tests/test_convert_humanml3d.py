@@ -249,3 +249,31 @@ def test_two_workers_give_identical_files(converted, build_dir, tmp_path):
     for path in sorted(converted.glob("*/*.npy")) + [converted / "Mean.npy", converted / "Std.npy"]:
         relative = path.relative_to(converted)
         assert (out / relative).read_bytes() == path.read_bytes(), relative
+
+
+def test_real_amass_file_end_to_end_with_the_fixes(amass_dir, build_dir, tmp_path):
+    # The real bytes-gender, 120.00004-FPS file (DMPL and marker arrays included) in an AMASS layout,
+    # posed with the synthetic SMPL-H model, through the CLI with every fix on.
+    amass = tmp_path / "amass" / "MPI_Limits" / "03099"
+    amass.mkdir(parents=True)
+    shutil.copy(amass_dir / "dmpl_sample.npz", amass / "dmpl_sample_poses.npz")
+    texts = tmp_path / "texts"
+    texts.mkdir()
+    (texts / "000000.txt").write_text("a person stretches the left arm#a/DET person/NOUN stretch/VERB the/DET "
+                                      "left/ADJ arm/NOUN#0.0#0.0\n")
+    index = tmp_path / "index.csv"
+    index.write_text("source_path,start_frame,end_frame,new_name\n"
+                     "./pose_data/MPI_Limits/03099/dmpl_sample_poses.npy,0,18,000000.npy\n")
+    out = tmp_path / "out"
+    result = CliRunner().invoke(cli, [
+        "convert", "humanml3d", str(out), "--amass", str(tmp_path / "amass"), "--index", str(index), "--texts",
+        str(texts), "--body-models", str(build_dir / "inputs" / "body_models"), "-j", "1", "-q",
+        "--fix-downsampling", "--fix-gender", "--fix-hands"])
+    assert result.exit_code == 0, result.output
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["options"]["fix_downsampling"] and manifest["options"]["fix_gender"]
+    assert manifest["options"]["hands"] == "fixed"
+    features = np.load(out / "new_joint_vecs" / "000000.npy")
+    assert features.shape == (17, 263) and np.all(np.isfinite(features))
+    assert np.load(out / "new_joint_vecs" / "M000000.npy").shape == (17, 263)
+    assert "right/ADJ" in (out / "texts" / "M000000.txt").read_text()
