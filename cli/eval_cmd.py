@@ -16,9 +16,12 @@ from pathlib import Path
 
 import click
 
+from motionkit.evaluation.dance_metrics import DANCE_METRICS
+from motionkit.evaluation.dance_protocol import PROTOCOLS
 from motionkit.report import render
 
-DANCE_CHOICES = ("bas", "fid_k", "fid_g", "div_k", "div_g", "pfc", "all")
+#: Derived from the registry: a new dance metric needs no edit here.
+DANCE_CHOICES = (*DANCE_METRICS, "all")
 T2M_CHOICES = ("r_precision", "matching_score", "fid", "diversity", "multimodality", "t2m")
 
 
@@ -41,7 +44,7 @@ def _dance(metrics, pred, gt, music, fps, protocol, input_kind, gt_split) -> dic
 
     pred_count = len(list(Path(pred).glob("*.npy"))) if Path(pred).is_dir() else 0
     chosen = list(metrics) or ["all"]
-    needs_bank = "all" in chosen or bool({"fid_k", "fid_g", "div_k", "div_g"} & set(chosen))
+    needs_bank = "all" in chosen or any(DANCE_METRICS[name].needs_bank for name in chosen)
     bank_count = len(reference_paths(gt, split=gt_split)) if gt is not None and needs_bank else 0
     stderr = sys.stderr
     # A bar only on a terminal: piped output (json / csv) stays clean.
@@ -70,7 +73,7 @@ def _dance(metrics, pred, gt, music, fps, protocol, input_kind, gt_split) -> dic
     "metrics",
     multiple=True,
     type=click.Choice(DANCE_CHOICES + T2M_CHOICES),
-    help="Metric to compute (repeatable). Dance: bas, fid_k, fid_g, div_k, div_g, pfc, all (default). "
+    help=f"Metric to compute (repeatable). Dance: {', '.join(DANCE_CHOICES)} (default all). "
     "Text-to-motion (with --embeddings): r_precision, matching_score, fid, diversity, multimodality, t2m.",
 )
 @click.option(
@@ -85,7 +88,7 @@ def _dance(metrics, pred, gt, music, fps, protocol, input_kind, gt_split) -> dic
 @click.option("--fps", type=float, default=20.0, show_default=True, help="Frame rate of the predictions.")
 @click.option(
     "--protocol",
-    type=click.Choice(["bailando", "fact", "edge"]),
+    type=click.Choice(PROTOCOLS),
     default="bailando",
     show_default=True,
     help="Dance protocol: frames scored, zero-start, BAS variant, PFC windows (docs/dance_metrics.md).",

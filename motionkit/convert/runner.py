@@ -135,11 +135,25 @@ def _runnable(conversion: Conversion) -> tuple[list, list]:
     return clips, [c for c in clips if c.status == "pending" and c.error is None]
 
 
+def _import_librosa() -> None:
+    """Import librosa's submodules here, once, so that forked audio workers inherit them.
+
+    librosa loads its submodules lazily: ``import librosa`` alone would leave
+    each worker to import (and compile) them again.
+    """
+    try:
+        import librosa.beat  # noqa: F401
+        import librosa.feature  # noqa: F401
+        import librosa.onset  # noqa: F401
+    except Exception:  # the audio stage reports a real problem itself
+        pass
+
+
 def _audio_stage(conversion, runnable, state, jobs, progress) -> dict:
     """Track key -> TrackResult for the tracks the runnable clips use."""
     keys = sorted({c.track for c in runnable if c.track is not None})
     if keys and jobs > 1:
-        import librosa  # noqa: F401  (imported once here; the forked workers inherit it)
+        _import_librosa()
     tracks = [conversion.scan.tracks[key] for key in keys]
     results = map_jobs(track_job, tracks, state=state, jobs=min(jobs, max(1, len(tracks))), progress=progress,
                        label="audio tracks")

@@ -43,21 +43,32 @@ from __future__ import annotations
 
 import math
 import warnings
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 
-from ..exceptions import ParameterError
 from ..aist_names import music_id_of, music_tempo
 from ..audio.beats import music_beats
-from ..features.beats import kinematic_beats
-from ..features.geometric import geometric_features
-from ..features.kinetic import kinetic_features
+from ..exceptions import ParameterError
 from ..features.resample import resample
-from ..metrics.bas import beat_align_score
-from ..metrics.diversity import diversity
-from ..metrics.fid import fid, normalize_by
-from ..metrics.pfc import pfc
+from ..metrics.fid import normalize_by
+from ..util import valid_choice, valid_fps, valid_numeric
+from .dance_metrics import DANCE_METRICS, DanceMetric, sequence_metrics, set_metrics
+from .dance_protocol import (  # noqa: F401  (re-exported: the former home of these names)
+    EDGE_CLIP_SECONDS,
+    EDGE_FPS,
+    FACT_SEED_FRAMES,
+    FEATURE_FRAMES,
+    METRIC_FPS,
+    PROTOCOLS,
+    Protocol,
+    clip_bas as _clip_bas,
+    clip_pfc as _clip_pfc,
+    dance_features,
+    zero_start,
+)
 
 __all__ = [
     "DANCE_METRICS",
@@ -68,20 +79,11 @@ __all__ = [
     "reference_paths",
     "zero_start",
     "dance_features",
+    "clip_warnings",
 ]
 
-PROTOCOLS = ("bailando", "fact", "edge")
-DANCE_METRICS = ("fid_k", "fid_g", "div_k", "div_g", "bas", "pfc")
 INPUT_KINDS = ("auto", "hml263", "joints")
-#: Frame rate of every AIST++ metric.
-METRIC_FPS = 60.0
-#: Frames of a generated dance that enter FID / Div (20 s at 60 FPS).
-FEATURE_FRAMES = 1200
-#: FACT's seed motion: the first 2 s of its outputs are not scored.
-FACT_SEED_FRAMES = 120
-#: EDGE scores 5-s clips at 30 FPS.
-EDGE_FPS = 30.0
-EDGE_CLIP_SECONDS = 5.0
+InputKind = Literal["auto", "hml263", "joints"]
 _BEAT_SUFFIXES = (".npy", ".txt")
 
 
@@ -89,22 +91,10 @@ def _clip_id(path: Path) -> str:
     return path.name.split(".", 1)[0]
 
 
-def zero_start(joints: np.ndarray) -> np.ndarray:
-    """Subtract the first frame's root position (joint 0) from every joint of every frame.
-
-    Bailando's normalisation before kinetic / geometric features (it changes only
-    the position-dependent energy channel of the reference kinetic features).
-    """
-    joints = np.asarray(joints)
-    return joints - joints[:1, :1]
-
-
 def _as_joints(array: np.ndarray, kind: str, source: str) -> tuple[np.ndarray, str]:
     shape = array.shape
-    if kind not in INPUT_KINDS:
-        raise ParameterError(f"input kind must be one of {INPUT_KINDS}, got {kind!r}")
-    if not (np.issubdtype(array.dtype, np.floating) or np.issubdtype(array.dtype, np.integer)):
-        raise ParameterError(f"{source}: expected a numeric array, got dtype {array.dtype}")
+    valid_choice(kind, INPUT_KINDS, name="input kind")
+    valid_numeric(array, name=source)
     is_263 = array.ndim == 2 and shape[1] == 263
     is_joints = array.ndim == 3 and shape[1] in (22, 24) and shape[2] == 3
     is_flat = array.ndim == 2 and shape[1] in (66, 72)
@@ -126,7 +116,7 @@ def _as_joints(array: np.ndarray, kind: str, source: str) -> tuple[np.ndarray, s
     )
 
 
-def load_prediction(path, *, fps: float = 20, kind: str = "auto") -> tuple[np.ndarray, dict]:
+def load_prediction(path, *, fps: float = 20, kind: InputKind = "auto") -> tuple[np.ndarray, dict]:
     """Read one generated dance and bring it to 60 FPS joints.
 
     Parameters
@@ -202,50 +192,7 @@ def reference_paths(gt_dir, *, split: str | None = None) -> dict[str, Path]:
     return paths
 
 
-def _protocol_frames(joints_60fps: np.ndarray, protocol: str) -> np.ndarray:
-    """The frames of a generated dance that enter FID / Div under ``protocol``."""
-    if protocol == "fact" and joints_60fps.shape[0] > FACT_SEED_FRAMES + 2:
-        return joints_60fps[FACT_SEED_FRAMES : FACT_SEED_FRAMES + FEATURE_FRAMES]
-    return joints_60fps[:FEATURE_FRAMES]
-
-
-def dance_features(joints_60fps, *, protocol: str = "bailando", generated: bool = True, num_joints: int | None = None):
-    """Kinetic and geometric features of one 60-FPS clip, prepared as ``protocol`` prepares it.
-
-    Parameters
-    ----------
-    joints_60fps : array_like, shape (T, J, 3)
-        Joints at 60 FPS.
-    protocol : {"bailando", "fact", "edge"}
-        ``"bailando"`` / ``"edge"``: zero-start; ``"fact"``: raw coordinates.
-    generated : bool
-        A generated dance is cut to the scored frames (first 1200, or 120..1319
-        for FACT); a reference clip is used at full length.
-    num_joints : int, optional
-        Keep only the first ``num_joints`` joints (22 to compare with
-        HumanML3D-style predictions).
-
-    Returns
-    -------
-    kinetic : np.ndarray, shape (3 J,)
-    geometric : np.ndarray, shape (32,)
-    """
-    if protocol not in PROTOCOLS:
-        raise ParameterError(f"protocol must be one of {PROTOCOLS}, got {protocol!r}")
-    joints = np.asarray(joints_60fps)
-    if num_joints is not None:
-        joints = joints[:, :num_joints]
-    if generated:
-        joints = _protocol_frames(joints, protocol)
-    if protocol != "fact":
-        joints = zero_start(joints)
-    return (
-        kinetic_features(joints, fps=METRIC_FPS, variant="reference"),
-        geometric_features(joints, variant="reference"),
-    )
-
-
-def reference_bank(paths, *, protocol: str = "bailando", num_joints: int | None = None, progress=None) -> dict:
+def reference_bank(paths, *, protocol: Protocol = "bailando", num_joints: int | None = None, progress=None) -> dict:
     """Kinetic and geometric features of every reference clip (full length).
 
     Parameters
@@ -329,31 +276,26 @@ def _beats_of_music(path: Path, protocol: str, clip_id: str) -> np.ndarray:
     return music_beats(audio, sr=sr, fps=METRIC_FPS, variant="bailando").astype(np.float64)
 
 
-def _clip_bas(joints_60fps: np.ndarray, beats: np.ndarray, protocol: str) -> float:
-    if protocol == "fact":
-        motion = kinematic_beats(joints_60fps, variant="fact")
-        # FACT scores frames 120 onwards, music beats cut to the motion length.
-        music = beats[(beats >= FACT_SEED_FRAMES) & (beats < joints_60fps.shape[0])]
-        motion = motion[motion >= FACT_SEED_FRAMES]
-        return beat_align_score(music, motion, sigma=3, variant="fact")
-    motion = kinematic_beats(joints_60fps, variant="bailando")
-    # Bailando keeps the music beats that fall within the speed curve (T - 1 frames).
-    music = beats[beats < joints_60fps.shape[0] - 1]
-    return beat_align_score(music, motion, sigma=3, variant="bailando")
+def clip_warnings(clip_id: str, joints_60fps: np.ndarray) -> list:
+    """Warnings about one prediction, reported in ``info["warnings"]`` and on the terminal.
+
+    The place for per-clip checks (e.g. motion too small for beats to mean
+    anything): each returns a list of one-line messages; none is defined yet.
+    """
+    return []
 
 
-def _clip_pfc(joints_60fps: np.ndarray, protocol: str) -> float:
-    joints_30fps = joints_60fps[::2]
-    if protocol != "edge":
-        return pfc(joints_30fps, fps=EDGE_FPS, up_axis="y")
-    window = int(EDGE_FPS * EDGE_CLIP_SECONDS)
-    if joints_30fps.shape[0] < 2 * window:
-        return pfc(joints_30fps[:window], fps=EDGE_FPS, up_axis="y")
-    scores = [
-        pfc(joints_30fps[start : start + window], fps=EDGE_FPS, up_axis="y")
-        for start in range(0, joints_30fps.shape[0] - window + 1, window)
-    ]
-    return float(np.mean(scores))
+@dataclass
+class _Plan:
+    """What one call of :func:`evaluate_dance` scores, decided before any file is read."""
+
+    set_names: list
+    sequence_names: list
+    skipped: dict = field(default_factory=dict)
+
+    @property
+    def wants_music(self) -> bool:
+        return any(DANCE_METRICS[name].needs_music for name in self.sequence_names)
 
 
 def _selected_metrics(metrics) -> tuple[list[str], bool]:
@@ -366,15 +308,160 @@ def _selected_metrics(metrics) -> tuple[list[str], bool]:
     return names, False
 
 
+def _missing_input(metric: DanceMetric, has_bank: bool, has_music: bool) -> str | None:
+    if metric.needs_bank and not has_bank:
+        return "no reference folder (--gt)"
+    if metric.needs_music and not has_music:
+        return "no music folder (--music)"
+    return None
+
+
+def _plan(metrics, has_bank: bool, has_music: bool) -> _Plan:
+    """The metrics to compute: ``"all"`` skips those whose inputs are missing; a named one is an error."""
+    selected, automatic = _selected_metrics(metrics)
+    chosen, skipped = [], {}
+    for name in selected:
+        why = _missing_input(DANCE_METRICS[name], has_bank, has_music)
+        if why is None:
+            chosen.append(name)
+        elif automatic:
+            skipped[name] = why
+        else:
+            raise ParameterError(f"{name}: {why}; it needs {DANCE_METRICS[name].needs}")
+    return _Plan(set_metrics(chosen), sequence_metrics(chosen), skipped)
+
+
+def _prediction_files(pred_dir) -> list:
+    pred_root = Path(pred_dir)
+    if not pred_root.is_dir():
+        raise ParameterError(f"prediction folder not found: {pred_root}")
+    files = sorted(pred_root.glob("*.npy"))
+    if not files:
+        raise ParameterError(f"no .npy predictions in {pred_root}")
+    return files
+
+
+def _load_predictions(files, fps, input_kind) -> dict:
+    """Clip id -> (60-FPS joints, file info); every file is read before any score is computed."""
+    predictions = {}
+    for path in files:
+        clip = _clip_id(path)
+        if clip in predictions:
+            raise ParameterError(
+                f"two predictions are named {clip!r} in {path.parent} (names are cut at the first dot)")
+        predictions[clip] = load_prediction(path, fps=fps, kind=input_kind)
+    return predictions
+
+
+def _score_sequences(predictions, plan: _Plan, music_root, protocol, num_joints, progress):
+    """Per-sequence rows (and the features of the set metrics), one prediction at a time."""
+    rows, kinetic, geometric, beat_cache = [], [], [], {}
+    for clip, (joints, info) in predictions.items():
+        row = {"id": clip, "frames_60fps": int(joints.shape[0]), "joints": info["joints"]}
+        if plan.set_names:
+            k, g = dance_features(joints, protocol=protocol, generated=True, num_joints=num_joints)
+            kinetic.append(k)
+            geometric.append(g)
+        beats = None
+        if plan.wants_music:
+            path = _find_music(music_root, clip)
+            if path not in beat_cache:
+                beat_cache[path] = _beats_of_music(path, protocol, clip)
+            row["music"], beats = path.name, beat_cache[path]
+        for name in plan.sequence_names:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)
+                row[name] = DANCE_METRICS[name].score(joints, beats, protocol)
+        row["warnings"] = clip_warnings(clip, joints)
+        rows.append(row)
+        if progress is not None:
+            progress(1)
+    return rows, kinetic, geometric, sorted(beat_cache)
+
+
+def _normalised_features(bank, kinetic, geometric, info):
+    """Bank and prediction features z-scored with the bank statistics; constant columns reported."""
+    messages, normalised = [], {}
+    for kind, bank_feats, pred_feats in (("kinetic", bank["kinetic"], kinetic),
+                                         ("geometric", bank["geometric"], geometric)):
+        # A constant bank column blows the predictions up by 1e10; report it instead of hiding it.
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", RuntimeWarning)
+            normalised[kind] = normalize_by(bank_feats, np.stack(pred_feats))
+        messages += [f"{kind}: {w.message}" for w in caught]
+    if messages:
+        info["normalisation_warning"] = "; ".join(messages)
+    return normalised
+
+
+def _score_sets(plan, bank, kinetic, geometric, num_joints, protocol, gt_split, info) -> dict:
+    if bank["kinetic"].shape[1] != 3 * num_joints:
+        raise ParameterError(f"reference bank has {bank['kinetic'].shape[1] // 3}-joint kinetic features, "
+                             f"predictions {num_joints} joints")
+    features = _normalised_features(bank, kinetic, geometric, info)
+    summary = {name: DANCE_METRICS[name].score(features) for name in plan.set_names}
+    info["reference_clips"] = len(bank["ids"])
+    info["reference_split"] = gt_split or "all"
+    info["feature_frames"] = (f"{FACT_SEED_FRAMES}..{FACT_SEED_FRAMES + FEATURE_FRAMES - 1}" if protocol == "fact"
+                              else f"first {FEATURE_FRAMES}")
+    info["kinetic_dim"] = int(bank["kinetic"].shape[1])
+    if num_joints != 24:
+        info["kinetic_note"] = (
+            f"kinetic features from {num_joints} joints ({3 * num_joints}-d) and geometric y_min over "
+            f"{num_joints} joints: not comparable with published 24-joint (72-d) numbers"
+        )
+    info["normalisation"] = "z-score with reference-bank mean / std (ddof 0) + 1e-10"
+    info["zero_start"] = protocol != "fact"
+    return summary
+
+
+def _music_info(music_paths, protocol) -> str:
+    recipe = ("fact (raw onset, tempo prior from the music id, tightness 100)" if protocol == "fact"
+              else "bailando (HPSS percussive, median onset, default beat_track)")
+    kinds = sorted({"wav" if path.suffix == ".wav" else "beat files" for path in music_paths})
+    return ", ".join(f"librosa {recipe} at 60 FPS" if kind == "wav" else "beat files (60-FPS frames, as given)"
+                     for kind in kinds)
+
+
+def _score_means(plan, rows, music_paths, protocol, info) -> dict:
+    summary, undefined = {}, {}
+    for name in plan.sequence_names:
+        summary[name] = _nanmean([row[name] for row in rows], name, undefined)
+        metric = DANCE_METRICS[name]
+        if metric.info is not None:
+            info.update(metric.info(protocol))
+        if metric.needs_music:
+            info["music_beats"] = _music_info(music_paths, protocol)
+    if undefined:
+        info["undefined"] = "; ".join(
+            f"{name} undefined for {count} sequences (no music beats / static root), left out of the mean"
+            for name, count in undefined.items()
+        )
+    return summary
+
+
+def _base_info(protocol, rows, fps, num_joints, joint_counts) -> dict:
+    info = {"protocol": protocol, "predictions": len(rows), "prediction_fps": float(fps),
+            "metric_fps": METRIC_FPS, "joints": num_joints}
+    if len(joint_counts) > 1:
+        info["joints_note"] = f"predictions mix {sorted(joint_counts)} joints; features use the first {num_joints}"
+    return info
+
+
+def _ordered_summary(summary: dict) -> dict:
+    # Summary keys in the order the pre-registry code wrote them: set metrics, then bas, then pfc.
+    return {name: summary[name] for name in DANCE_METRICS if name in summary}
+
+
 def evaluate_dance(
     pred_dir,
     *,
     gt_dir=None,
     music_dir=None,
     metrics="all",
-    protocol: str = "bailando",
+    protocol: Protocol = "bailando",
     fps: float = 20,
-    input_kind: str = "auto",
+    input_kind: InputKind = "auto",
     gt_split: str | None = None,
     bank: dict | None = None,
     progress=None,
@@ -386,10 +473,10 @@ def evaluate_dance(
     pred_dir : str or Path
         Folder of ``.npy`` predictions (see the module docstring).
     gt_dir : str or Path, optional
-        Reference folder; needed by FID and Div.
+        Reference folder; needed by the set metrics (FID, Div).
     music_dir : str or Path, optional
         Music (``.wav``) or beat files; needed by BAS.
-    metrics : "all" or sequence of {"fid_k", "fid_g", "div_k", "div_g", "bas", "pfc"}
+    metrics : "all" or sequence of names of :data:`DANCE_METRICS`
         ``"all"`` computes every metric whose inputs were given and lists the
         others under ``info["skipped"]``; a metric named explicitly without its
         input is an error.
@@ -410,156 +497,42 @@ def evaluate_dance(
     -------
     dict
         ``{"summary": {metric: value}, "per_sequence": [{"id", "frames_60fps",
-        "joints", "bas", "pfc", "music"}], "info": {...}}``; FID / Div are set
-        metrics (summary only), BAS and PFC are means over the sequences.
+        "joints", "bas", "pfc", "music", "warnings"}], "info": {...}}``; set
+        metrics are in the summary only, sequence metrics are means over the
+        sequences.  ``info["warnings"]`` lists the per-clip warnings.
     """
-    if protocol not in PROTOCOLS:
-        raise ParameterError(f"protocol must be one of {PROTOCOLS}, got {protocol!r}")
-    selected, automatic = _selected_metrics(metrics)
-    pred_root = Path(pred_dir)
-    if not pred_root.is_dir():
-        raise ParameterError(f"prediction folder not found: {pred_root}")
-    pred_files = sorted(pred_root.glob("*.npy"))
-    if not pred_files:
-        raise ParameterError(f"no .npy predictions in {pred_root}")
-    set_metrics = [m for m in selected if m in ("fid_k", "fid_g", "div_k", "div_g")]
-    skipped = {}
-    if set_metrics and gt_dir is None and bank is None:
-        if not automatic:
-            raise ParameterError(f"{', '.join(set_metrics)}: FID / Div need the reference folder (--gt)")
-        skipped.update({m: "no reference folder (--gt)" for m in set_metrics})
-        set_metrics = []
-    want_bas = "bas" in selected
-    if want_bas and music_dir is None:
-        if not automatic:
-            raise ParameterError("bas needs the music folder (--music)")
-        skipped["bas"] = "no music folder (--music)"
-        want_bas = False
-    music_root = Path(music_dir) if want_bas else None
+    valid_choice(protocol, PROTOCOLS, name="protocol")
+    valid_choice(input_kind, INPUT_KINDS, name="input kind")
+    fps = valid_fps(fps)
+    plan = _plan(metrics, has_bank=gt_dir is not None or bank is not None, has_music=music_dir is not None)
+    files = _prediction_files(pred_dir)
+    music_root = Path(music_dir) if plan.wants_music else None
     if music_root is not None and not music_root.is_dir():
         raise ParameterError(f"music folder not found: {music_root}")
-    want_pfc = "pfc" in selected
-    if len(pred_files) < 2 and set_metrics:
-        raise ParameterError(f"FID / Div need at least 2 predictions, found {len(pred_files)} in {pred_root}")
-
-    # Predictions first, so that malformed files fail before the bank is built.
-    predictions = {}
-    joint_counts = set()
-    for path in pred_files:
-        clip = _clip_id(path)
-        if clip in predictions:
-            raise ParameterError(f"two predictions are named {clip!r} in {pred_root} (names are cut at the first dot)")
-        joints, info = load_prediction(path, fps=fps, kind=input_kind)
-        predictions[clip] = (joints, info)
-        joint_counts.add(info["joints"])
+    if len(files) < 2 and plan.set_names:
+        raise ParameterError(f"FID / Div need at least 2 predictions, found {len(files)} in {Path(pred_dir)}")
+    predictions = _load_predictions(files, fps, input_kind)
+    joint_counts = {info["joints"] for _, info in predictions.values()}
     num_joints = min(joint_counts)
-    music_paths = {clip: _find_music(music_root, clip) for clip in predictions} if want_bas else {}
-
-    rows, kinetic, geometric = [], [], []
-    beat_cache: dict[Path, np.ndarray] = {}
-    for clip, (joints, info) in predictions.items():
-        row = {"id": clip, "frames_60fps": int(joints.shape[0]), "joints": info["joints"]}
-        if set_metrics:
-            k, g = dance_features(joints, protocol=protocol, generated=True, num_joints=num_joints)
-            kinetic.append(k)
-            geometric.append(g)
-        if want_bas:
-            path = music_paths[clip]
-            if path not in beat_cache:
-                beat_cache[path] = _beats_of_music(path, protocol, clip)
-            row["music"] = path.name
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", RuntimeWarning)
-                row["bas"] = _clip_bas(joints, beat_cache[path], protocol)
-        if want_pfc:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", RuntimeWarning)
-                row["pfc"] = _clip_pfc(joints, protocol)
-        rows.append(row)
-        if progress is not None:
-            progress(1)
-
+    if plan.wants_music:  # every music file is found before any score is computed
+        for clip in predictions:
+            _find_music(music_root, clip)
+    rows, kinetic, geometric, music_paths = _score_sequences(predictions, plan, music_root, protocol, num_joints,
+                                                             progress)
+    info = _base_info(protocol, rows, fps, num_joints, joint_counts)
     summary = {}
-    info = {
-        "protocol": protocol,
-        "predictions": len(rows),
-        "prediction_fps": float(fps),
-        "metric_fps": METRIC_FPS,
-        "joints": num_joints,
-    }
-    if len(joint_counts) > 1:
-        info["joints_note"] = f"predictions mix {sorted(joint_counts)} joints; features use the first {num_joints}"
-    if set_metrics:
+    if plan.set_names:
         if bank is None:
-            bank = reference_bank(
-                reference_paths(gt_dir, split=gt_split), protocol=protocol, num_joints=num_joints, progress=progress
-            )
-        bank_k, bank_g = bank["kinetic"], bank["geometric"]
-        if bank_k.shape[1] != 3 * num_joints:
-            raise ParameterError(
-                f"reference bank has {bank_k.shape[1] // 3}-joint kinetic features, predictions {num_joints} joints"
-            )
-        normalisation_warnings = []
-        normalised = {}
-        for kind, bank_feats, pred_feats in (("kinetic", bank_k, kinetic), ("geometric", bank_g, geometric)):
-            # A constant bank column blows the predictions up by 1e10; report it instead of hiding it.
-            with warnings.catch_warnings(record=True) as caught:
-                warnings.simplefilter("always", RuntimeWarning)
-                normalised[kind] = normalize_by(bank_feats, np.stack(pred_feats))
-            normalisation_warnings += [f"{kind}: {w.message}" for w in caught]
-        if normalisation_warnings:
-            info["normalisation_warning"] = "; ".join(normalisation_warnings)
-        (gt_k, pred_k), (gt_g, pred_g) = normalised["kinetic"], normalised["geometric"]
-        values = {
-            "fid_k": lambda: fid(pred_k, gt_k),
-            "fid_g": lambda: fid(pred_g, gt_g),
-            "div_k": lambda: diversity(pred_k),
-            "div_g": lambda: diversity(pred_g),
-        }
-        for name in set_metrics:
-            summary[name] = values[name]()
-        info["reference_clips"] = len(bank["ids"])
-        info["reference_split"] = gt_split or "all"
-        info["feature_frames"] = (
-            f"{FACT_SEED_FRAMES}..{FACT_SEED_FRAMES + FEATURE_FRAMES - 1}"
-            if protocol == "fact"
-            else f"first {FEATURE_FRAMES}"
-        )
-        info["kinetic_dim"] = int(bank_k.shape[1])
-        if num_joints != 24:
-            info["kinetic_note"] = (
-                f"kinetic features from {num_joints} joints ({3 * num_joints}-d) and geometric y_min over "
-                f"{num_joints} joints: not comparable with published 24-joint (72-d) numbers"
-            )
-        info["normalisation"] = "z-score with reference-bank mean / std (ddof 0) + 1e-10"
-        info["zero_start"] = protocol != "fact"
-    undefined = {}
-    if want_bas:
-        summary["bas"] = _nanmean([row["bas"] for row in rows], "bas", undefined)
-        info["bas_variant"] = "fact (motion -> music)" if protocol == "fact" else "bailando (music -> motion)"
-        info["bas_sigma_frames"] = 3
-        kinds = sorted({"wav" if path.suffix == ".wav" else "beat files" for path in music_paths.values()})
-        recipe = (
-            "fact (raw onset, tempo prior from the music id, tightness 100)"
-            if protocol == "fact"
-            else ("bailando (HPSS percussive, median onset, default beat_track)")
-        )
-        info["music_beats"] = ", ".join(
-            f"librosa {recipe} at 60 FPS" if kind == "wav" else "beat files (60-FPS frames, as given)" for kind in kinds
-        )
-    if want_pfc:
-        summary["pfc"] = _nanmean([row["pfc"] for row in rows], "pfc", undefined)
-        info["pfc_frame"] = "30 FPS (stride 2 from 60), y-up" + (
-            ", 5-s windows" if protocol == "edge" else ", whole clips"
-        )
-    if undefined:
-        info["undefined"] = "; ".join(
-            f"{name} undefined for {count} sequences (no music beats / static root), left out of the mean"
-            for name, count in undefined.items()
-        )
-    if skipped:
-        info["skipped"] = "; ".join(f"{name}: {why}" for name, why in skipped.items())
-    return {"summary": summary, "per_sequence": rows, "info": info}
+            bank = reference_bank(reference_paths(gt_dir, split=gt_split), protocol=protocol,
+                                  num_joints=num_joints, progress=progress)
+        summary.update(_score_sets(plan, bank, kinetic, geometric, num_joints, protocol, gt_split, info))
+    summary.update(_score_means(plan, rows, music_paths, protocol, info))
+    clip_messages = [f"{row['id']}: {message}" for row in rows for message in row["warnings"]]
+    if clip_messages:
+        info["warnings"] = "; ".join(clip_messages)
+    if plan.skipped:
+        info["skipped"] = "; ".join(f"{name}: {why}" for name, why in plan.skipped.items())
+    return {"summary": _ordered_summary(summary), "per_sequence": rows, "info": info}
 
 
 def _nanmean(values, name: str, undefined: dict) -> float:
