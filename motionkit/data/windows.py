@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..exceptions import ParameterError
+from ..util import valid_int
 from .captions import Caption
 from .folder import ConvertedFolder
 from .normalization import N_FEATURES, training_std
@@ -166,8 +167,7 @@ class MotionWindows:
             ("unit_length", unit_length, 1),
             ("max_audio_mismatch", max_audio_mismatch, 0),
         ):
-            if not isinstance(value, (int, np.integer)) or isinstance(value, bool) or value < low:
-                raise ParameterError(f"{name} must be an integer >= {low}, got {value!r}")
+            valid_int(value, name=name, minimum=low)
         if min_frames > max_frames:
             raise ParameterError(f"min_frames ({min_frames}) must not exceed max_frames ({max_frames})")
         if unit_length > min_frames:
@@ -181,59 +181,10 @@ class MotionWindows:
         self.std = training_std(self.folder.std, feat_bias=feat_bias)
         self.feat_bias = float(feat_bias)
         self.allow_missing_text = bool(allow_missing_text)
-
-        if audio is None:
-            audio = self.folder.has_audio
-        elif audio and not self.folder.has_audio:
-            raise ParameterError(
-                f"audio=True but {self.folder.root} has no audio_features/ folder"
-            )
-        self.with_audio = bool(audio)
-        self.audio_stats = None
-        if audio_stats is not None:
-            if not self.with_audio:
-                raise ParameterError("audio_stats were given but audio is off")
-            audio_mean, audio_std = (np.asarray(a, dtype=np.float32) for a in audio_stats)
-            if audio_mean.ndim != 1 or audio_mean.shape != audio_std.shape or np.any(audio_std <= 0):
-                raise ParameterError(
-                    "audio_stats must be (mean, std), two (A,) arrays with std > 0, got shapes "
-                    f"{audio_mean.shape} and {audio_std.shape}"
-                )
-            self.audio_stats = (audio_mean, audio_std)
-
+        self.with_audio = self._audio_option(audio)
+        self.audio_stats = self._checked_audio_stats(audio_stats)
         self.skipped: dict[str, str] = {}
-        clips = []
-        audio_dim = None
-        for clip_id in self.folder.split_ids(split):
-            n_frames = self.folder.features_shape(clip_id)[0]
-            if self.with_audio:
-                audio_frames, width = self.folder.audio_shape(clip_id)
-                if audio_dim is None:
-                    audio_dim = width
-                elif width != audio_dim:
-                    raise ParameterError(
-                        f"{self.folder.audio_path(clip_id)} has {width} audio dims, earlier clips {audio_dim}"
-                    )
-                if abs(audio_frames - n_frames) > max_audio_mismatch:
-                    raise ParameterError(
-                        f"clip {clip_id!r}: {n_frames} feature frames but {audio_frames} audio rows "
-                        f"(more than max_audio_mismatch={max_audio_mismatch} apart); the audio rows "
-                        "must be one per feature frame at the same FPS"
-                    )
-                n_frames = min(n_frames, audio_frames)
-            captions = self._captions(clip_id)
-            usable = []
-            for caption in captions:
-                begin, end = caption.frame_span(n_frames, fps=self.folder.fps)
-                if end - begin >= self.min_frames:
-                    usable.append((caption, begin, end))
-            if not usable:
-                self.skipped[clip_id] = (
-                    f"shorter than min_frames={self.min_frames} ({n_frames} frames"
-                    + (", caption spans included)" if len(captions) > 1 or not captions[0].whole_clip else ")")
-                )
-                continue
-            clips.append(_Clip(clip_id, n_frames, tuple(usable)))
+        clips, audio_dim = self._scan_clips(split, max_audio_mismatch)
         if self.audio_stats is not None and audio_dim is not None and self.audio_stats[0].shape[0] != audio_dim:
             raise ParameterError(
                 f"audio_stats have {self.audio_stats[0].shape[0]} dims, the audio features {audio_dim}"
@@ -247,6 +198,63 @@ class MotionWindows:
         self.ids = [clip.clip_id for clip in clips]
         self.lengths = np.array([clip.n_frames for clip in clips], dtype=np.int64)
         self.audio_dim = audio_dim if self.with_audio else None
+
+    def _audio_option(self, audio) -> bool:
+        if audio is None:
+            return self.folder.has_audio
+        if audio and not self.folder.has_audio:
+            raise ParameterError(f"audio=True but {self.folder.root} has no audio_features/ folder")
+        return bool(audio)
+
+    def _checked_audio_stats(self, audio_stats):
+        if audio_stats is None:
+            return None
+        if not self.with_audio:
+            raise ParameterError("audio_stats were given but audio is off")
+        audio_mean, audio_std = (np.asarray(a, dtype=np.float32) for a in audio_stats)
+        if audio_mean.ndim != 1 or audio_mean.shape != audio_std.shape or np.any(audio_std <= 0):
+            raise ParameterError(
+                "audio_stats must be (mean, std), two (A,) arrays with std > 0, got shapes "
+                f"{audio_mean.shape} and {audio_std.shape}"
+            )
+        return audio_mean, audio_std
+
+    def _audio_frames(self, clip_id: str, n_frames: int, audio_dim, max_audio_mismatch: int):
+        """Frames usable with the clip's audio rows, and the audio width (checked against earlier clips)."""
+        audio_frames, width = self.folder.audio_shape(clip_id)
+        if audio_dim is not None and width != audio_dim:
+            raise ParameterError(
+                f"{self.folder.audio_path(clip_id)} has {width} audio dims, earlier clips {audio_dim}"
+            )
+        if abs(audio_frames - n_frames) > max_audio_mismatch:
+            raise ParameterError(
+                f"clip {clip_id!r}: {n_frames} feature frames but {audio_frames} audio rows "
+                f"(more than max_audio_mismatch={max_audio_mismatch} apart); the audio rows "
+                "must be one per feature frame at the same FPS"
+            )
+        return min(n_frames, audio_frames), width
+
+    def _scan_clips(self, split: str, max_audio_mismatch: int):
+        """The clips of ``split`` with at least one caption span of ``min_frames``; the others in ``skipped``."""
+        clips, audio_dim = [], None
+        for clip_id in self.folder.split_ids(split):
+            n_frames = self.folder.features_shape(clip_id)[0]
+            if self.with_audio:
+                n_frames, audio_dim = self._audio_frames(clip_id, n_frames, audio_dim, max_audio_mismatch)
+            captions = self._captions(clip_id)
+            usable = []
+            for caption in captions:
+                begin, end = caption.frame_span(n_frames, fps=self.folder.fps)
+                if end - begin >= self.min_frames:
+                    usable.append((caption, begin, end))
+            if not usable:
+                self.skipped[clip_id] = (
+                    f"shorter than min_frames={self.min_frames} ({n_frames} frames"
+                    + (", caption spans included)" if len(captions) > 1 or not captions[0].whole_clip else ")")
+                )
+                continue
+            clips.append(_Clip(clip_id, n_frames, tuple(usable)))
+        return clips, audio_dim
 
     def _captions(self, clip_id: str) -> list[Caption]:
         if self.folder.text_path(clip_id).is_file():
@@ -348,8 +356,7 @@ class MotionWindows:
     def random_batch(self, batch_size: int, rng: np.random.Generator) -> dict:
         """A batch of ``batch_size`` clips drawn uniformly with replacement."""
         rng = _valid_generator(rng)
-        if not isinstance(batch_size, (int, np.integer)) or batch_size < 1:
-            raise ParameterError(f"batch_size must be a positive integer, got {batch_size!r}")
+        batch_size = valid_int(batch_size, name="batch_size")
         return self.batch(rng.integers(len(self._clips), size=int(batch_size)), rng)
 
     def epoch(self, batch_size: int, rng: np.random.Generator, *, shuffle: bool = True, drop_last: bool = False):
@@ -370,8 +377,7 @@ class MotionWindows:
             Batches as returned by :meth:`batch`.
         """
         rng = _valid_generator(rng)
-        if not isinstance(batch_size, (int, np.integer)) or batch_size < 1:
-            raise ParameterError(f"batch_size must be a positive integer, got {batch_size!r}")
+        batch_size = valid_int(batch_size, name="batch_size")
         order = rng.permutation(len(self._clips)) if shuffle else np.arange(len(self._clips))
         for begin in range(0, len(order), int(batch_size)):
             chunk = order[begin : begin + int(batch_size)]

@@ -30,6 +30,7 @@ from collections.abc import Mapping
 import numpy as np
 
 from ..exceptions import ParameterError
+from ..util import valid_int
 from ..metrics.diversity import diversity
 from ..metrics.fid import fid
 from ..metrics.t2m import (
@@ -204,24 +205,28 @@ def evaluate_embeddings(
             f"the metrics {selected} need the arrays {needed}; {source} lacks {missing} "
             f"(it has {sorted(arrays)})"
         )
-    if isinstance(replications, bool) or not isinstance(replications, (int, np.integer)) or replications < 1:
-        raise ParameterError(f"replications must be a positive integer, got {replications!r}")
-    if isinstance(batch_size, bool) or not isinstance(batch_size, (int, np.integer)) or batch_size < _TOP_K:
-        raise ParameterError(f"batch_size must be an integer >= {_TOP_K}, got {batch_size!r}")
+    replications = valid_int(replications, name="replications")
+    batch_size = valid_int(batch_size, name="batch_size", minimum=_TOP_K)
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
         raise ParameterError(f"seed must be an integer, got {seed!r}")
     diversity_times = _sample_count(diversity_times, "diversity_times")
     mm_times = _sample_count(mm_times, "mm_times")
+    data = _embedding_arrays(arrays, needed)
+    num_pairs = data["motion"].shape[0] if "motion" in data else None
+    _check_sizes(selected, data, num_pairs, batch_size, diversity_times, mm_times)
+    summary = _replicated_scores(selected, data, num_pairs, batch_size, shuffle, diversity_times, mm_times,
+                                 replications, seed)
+    info = _t2m_info(selected, data, source, num_pairs, batch_size, shuffle, diversity_times, mm_times,
+                     replications, seed)
+    info.update(notes)
+    return {"summary": summary, "per_sequence": [], "info": info}
 
-    data = {}
-    if "text" in needed:
-        data["text"] = _numeric(arrays, "text", 2, "(N, D)")
-    if "motion" in needed:
-        data["motion"] = _numeric(arrays, "motion", 2, "(N, D)")
-    if "gt_motion" in needed:
-        data["gt_motion"] = _numeric(arrays, "gt_motion", 2, "(M, D)")
-    if "mm_motion" in needed:
-        data["mm_motion"] = _numeric(arrays, "mm_motion", 3, "(C, R, D)")
+
+def _embedding_arrays(arrays: dict, needed) -> dict:
+    """The needed arrays as float64, checked: numeric, finite, one embedding size, text/motion paired."""
+    shapes = {"text": (2, "(N, D)"), "motion": (2, "(N, D)"), "gt_motion": (2, "(M, D)"),
+              "mm_motion": (3, "(C, R, D)")}
+    data = {key: _numeric(arrays, key, *shapes[key]) for key in shapes if key in needed}
     dims = {key: value.shape[-1] for key, value in data.items()}
     if len(set(dims.values())) > 1:
         raise ParameterError(f"all embeddings must have the same size D, got {dims}")
@@ -230,7 +235,10 @@ def evaluate_embeddings(
             "text and motion must be paired row by row (same shape (N, D)), "
             f"got {data['text'].shape} and {data['motion'].shape}"
         )
-    num_pairs = data["motion"].shape[0] if "motion" in data else None
+    return data
+
+
+def _check_sizes(selected, data, num_pairs, batch_size, diversity_times, mm_times) -> None:
     if "r_precision" in selected and num_pairs < batch_size:
         raise ParameterError(f"R-precision needs at least one full batch of {batch_size} pairs, got N={num_pairs}")
     if "matching_score" in selected and num_pairs < 1:
@@ -255,6 +263,10 @@ def evaluate_embeddings(
                 f"generations per text, got mm_motion of shape {data['mm_motion'].shape}"
             )
 
+
+def _replicated_scores(selected, data, num_pairs, batch_size, shuffle, diversity_times, mm_times,
+                       replications, seed) -> dict:
+    """Summary values (means over the replications, with ``_ci95`` half-widths when > 1)."""
     deterministic = {}
     if "matching_score" in selected:
         deterministic["matching_score"] = matching_score(data["text"], data["motion"])
@@ -276,14 +288,19 @@ def evaluate_embeddings(
         return values
 
     means, intervals = replicate(one_replication, n=int(replications), rng=np.random.default_rng(int(seed)))
-    order = ["r_precision_top1", "r_precision_top2", "r_precision_top3", "matching_score", "fid", "diversity", "multimodality"]
+    order = ["r_precision_top1", "r_precision_top2", "r_precision_top3", "matching_score", "fid", "diversity",
+             "multimodality"]
     summary = {}
     for key in order:
         if key in means:
             summary[key] = float(means[key])
             if replications > 1:
                 summary[f"{key}_ci95"] = float(intervals[key])
+    return summary
 
+
+def _t2m_info(selected, data, source, num_pairs, batch_size, shuffle, diversity_times, mm_times,
+              replications, seed) -> dict:
     info = {"protocol": "text-to-motion (Guo et al. 2022)", "source": source, "metrics": ",".join(selected)}
     if num_pairs is not None:
         info["pairs"] = int(num_pairs)
@@ -298,10 +315,9 @@ def evaluate_embeddings(
     if "multimodality" in selected:
         info["mm_texts"], info["mm_repeats"] = (int(v) for v in data["mm_motion"].shape[:2])
         info["mm_times"] = "all pairs" if mm_times is None else mm_times
-    info["embedding_dim"] = int(next(iter(dims.values())))
+    info["embedding_dim"] = int(next(iter(data.values())).shape[-1])
     info["replications"] = int(replications)
     if replications > 1:
         info["interval"] = "1.96*std(ddof=0)/sqrt(replications)"
     info["seed"] = int(seed)
-    info.update(notes)
-    return {"summary": summary, "per_sequence": [], "info": info}
+    return info
