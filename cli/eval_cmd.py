@@ -16,10 +16,12 @@ from pathlib import Path
 
 import click
 
-from motionkit import MotionkitError
+from motionkit.evaluation.dance_metrics import DANCE_METRICS
+from motionkit.evaluation.dance_protocol import PROTOCOLS
 from motionkit.report import render
 
-DANCE_CHOICES = ("bas", "fid_k", "fid_g", "div_k", "div_g", "pfc", "all")
+#: Derived from the registry: a new dance metric needs no edit here.
+DANCE_CHOICES = (*DANCE_METRICS, "all")
 T2M_CHOICES = ("r_precision", "matching_score", "fid", "diversity", "multimodality", "t2m")
 
 
@@ -42,7 +44,7 @@ def _dance(metrics, pred, gt, music, fps, protocol, input_kind, gt_split) -> dic
 
     pred_count = len(list(Path(pred).glob("*.npy"))) if Path(pred).is_dir() else 0
     chosen = list(metrics) or ["all"]
-    needs_bank = "all" in chosen or bool({"fid_k", "fid_g", "div_k", "div_g"} & set(chosen))
+    needs_bank = "all" in chosen or any(DANCE_METRICS[name].needs_bank for name in chosen)
     bank_count = len(reference_paths(gt, split=gt_split)) if gt is not None and needs_bank else 0
     stderr = sys.stderr
     # A bar only on a terminal: piped output (json / csv) stays clean.
@@ -71,7 +73,7 @@ def _dance(metrics, pred, gt, music, fps, protocol, input_kind, gt_split) -> dic
     "metrics",
     multiple=True,
     type=click.Choice(DANCE_CHOICES + T2M_CHOICES),
-    help="Metric to compute (repeatable). Dance: bas, fid_k, fid_g, div_k, div_g, pfc, all (default). "
+    help=f"Metric to compute (repeatable). Dance: {', '.join(DANCE_CHOICES)} (default all). "
     "Text-to-motion (with --embeddings): r_precision, matching_score, fid, diversity, multimodality, t2m.",
 )
 @click.option(
@@ -86,7 +88,7 @@ def _dance(metrics, pred, gt, music, fps, protocol, input_kind, gt_split) -> dic
 @click.option("--fps", type=float, default=20.0, show_default=True, help="Frame rate of the predictions.")
 @click.option(
     "--protocol",
-    type=click.Choice(["bailando", "fact", "edge"]),
+    type=click.Choice(PROTOCOLS),
     default="bailando",
     show_default=True,
     help="Dance protocol: frames scored, zero-start, BAS variant, PFC windows (docs/dance_metrics.md).",
@@ -129,13 +131,10 @@ def eval_command(metrics, pred, gt, music, fps, protocol, input_kind, gt_split, 
         raise click.ClickException("choose either dance metrics or text-to-motion metrics, not both in one call")
     if embeddings is not None and pred is not None:
         raise click.ClickException("give either --embeddings (text-to-motion) or --pred (dance), not both")
-    try:
-        if t2m_chosen or (embeddings is not None and not dance_chosen):
-            result = _t2m(embeddings, t2m_chosen, seed, replications)
-        else:
-            if "all" in dance_chosen:
-                dance_chosen = ["all"]
-            result = _dance(dance_chosen, pred, gt, music, fps, protocol, input_kind, gt_split)
-    except MotionkitError as error:
-        raise click.ClickException(str(error)) from None
+    if t2m_chosen or (embeddings is not None and not dance_chosen):
+        result = _t2m(embeddings, t2m_chosen, seed, replications)
+    else:
+        if "all" in dance_chosen:
+            dance_chosen = ["all"]
+        result = _dance(dance_chosen, pred, gt, music, fps, protocol, input_kind, gt_split)
     click.echo(render(result, fmt))

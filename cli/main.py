@@ -11,10 +11,10 @@ import click
 
 from motionkit import __version__
 
-from .entry import run_entry_point
+from .entry import MotionkitGroup, run_entry_point
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.group(cls=MotionkitGroup, context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(__version__, prog_name="motionkit")
 def cli() -> None:
     """motionkit: motion datasets to HumanML3D arrays, and motion metrics."""
@@ -23,8 +23,10 @@ def cli() -> None:
 def _register() -> None:
     # Imported here so that ``motionkit --help`` lists every command while each
     # module stays independent of the others.
-    from . import convert_cmd, demo_cmd, eval_cmd, features_cmd
+    from . import convert_cmd, demo_cmd, eval_cmd, features_cmd, humanml3d_cmd, mirror_cmd
 
+    features_cmd.features.add_command(mirror_cmd.mirror)
+    convert_cmd.convert.add_command(humanml3d_cmd.convert_humanml3d)
     cli.add_command(features_cmd.features)
     cli.add_command(convert_cmd.convert)
     cli.add_command(eval_cmd.eval_command)
