@@ -25,12 +25,8 @@ SMPL_PARENTS = np.array(
     dtype=np.int64,
 )
 
-#: The 22 body joints used by HumanML3D (the first 22 SMPL / SMPL-X joints).
-HML_JOINT_NAMES = SMPL_JOINT_NAMES[:22]
+#: Number of body joints of HumanML3D: the first 22 SMPL / SMPL-H / SMPL-X joints.
 HML_NUM_JOINTS = 22
-
-#: Parents of the first 22 SMPL-X joints: identical to SMPL's first 22.
-SMPLX_BODY_PARENTS = SMPL_PARENTS[:22].copy()
 
 #: HumanML3D's kinematic chains (``paramUtil.t2m_kinematic_chain``): right leg,
 #: left leg, spine to head, right arm, left arm.  The arm chains start at
@@ -43,8 +39,11 @@ T2M_KINEMATIC_CHAIN = (
     (9, 13, 16, 18, 20),
 )
 
-#: Parents implied by :data:`T2M_KINEMATIC_CHAIN` (equal to ``SMPL_PARENTS[:22]``).
-T2M_PARENTS = SMPL_PARENTS[:22].copy()
+#: Parents of the 22 HumanML3D joints, implied by :data:`T2M_KINEMATIC_CHAIN`:
+#: the first 22 entries of :data:`SMPL_PARENTS` (a view of it, not another copy),
+#: which are also SMPL-H's and SMPL-X's.
+T2M_PARENTS = SMPL_PARENTS[:HML_NUM_JOINTS]
+SMPL_PARENTS.setflags(write=False)
 
 #: Rest direction of every bone in HumanML3D's canonical frame
 #: (``paramUtil.t2m_raw_offsets``): +y up, +z forward, +x the body's left.
@@ -93,18 +92,27 @@ LEG_LENGTH_JOINTS = (5, 8)
 HML_LEFT_RIGHT_PAIRS = ((1, 2), (4, 5), (7, 8), (10, 11), (13, 14), (16, 17), (18, 19), (20, 21))
 
 
-def bone_lengths(joints: np.ndarray, parents=T2M_PARENTS) -> np.ndarray:
+def bone_lengths(joints, parents=T2M_PARENTS):
     """Length of every bone, ``(..., J)`` with 0 for the root.
 
     Parameters
     ----------
-    joints : np.ndarray, shape (..., J, 3)
-        Joint positions in metres.
+    joints : np.ndarray or torch.Tensor, shape (..., J, 3)
+        Joint positions in metres.  A tensor stays on its device, keeps its
+        dtype and its gradient (which is infinite for a zero-length bone).
     parents : array of int, shape (J,)
         Parent index of each joint, -1 for the root.
+
+    Returns
+    -------
+    np.ndarray (float64) or torch.Tensor, shape (..., J)
     """
+    from ._array_api import namespace, take
+
+    xp, is_numpy = namespace(joints)
     parents = np.asarray(parents)
-    lengths = np.zeros(joints.shape[:-1])
-    child = np.arange(1, len(parents))
-    lengths[..., 1:] = np.linalg.norm(joints[..., child, :] - joints[..., parents[1:], :], axis=-1)
-    return lengths
+    if is_numpy:
+        joints = xp.astype(xp.asarray(joints), xp.float64)
+    bones = joints[..., 1:, :] - take(xp, joints, parents[1:], axis=-2)
+    lengths = xp.sqrt(xp.sum(bones * bones, axis=-1))
+    return xp.concat([xp.zeros_like(lengths[..., :1]), lengths], axis=-1)

@@ -11,7 +11,6 @@ def test_chains_imply_the_smpl_parents():
         for parent, child in zip(chain, chain[1:]):
             parents[child] = parent
     np.testing.assert_array_equal(parents, skeleton.SMPL_PARENTS[:22])
-    np.testing.assert_array_equal(skeleton.SMPLX_BODY_PARENTS, skeleton.SMPL_PARENTS[:22])
     assert len(skeleton.SMPL_JOINT_NAMES) == len(skeleton.SMPL_PARENTS) == 24
     assert all(skeleton.SMPL_PARENTS[i] < i for i in range(1, 24))
 

@@ -2,25 +2,32 @@
 
 The converted folder's ``Mean.npy`` / ``Std.npy`` are the dataset statistics
 (HumanML3D ``cal_mean_variance`` convention).  Text-to-motion style training
-additionally divides the std of the root channels ``[0:4]`` (rotation velocity,
-xz velocity, height) and of the foot contacts ``[259:263]`` by ``feat_bias``,
+additionally divides the std of the root channels (rotation velocity, xz
+velocity, height: ``[0:4]``) and of the foot contacts (``[259:263]``) by ``feat_bias``,
 which amplifies those channels by ``feat_bias`` in normalised space
 (EricGuo5513/text-to-motion ``data/dataset.py``: default 5; MotionDiffuse and
 MCM use 25).  ``feat_bias=1`` is plain dataset normalisation.
+
+:func:`normalize` and :func:`denormalize` also take torch tensors (features,
+and statistics as arrays or tensors) and return tensors on the features'
+device, in their dtype, with gradients (see :mod:`motionkit._array_api`).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from .._array_api import asarray_like, namespace, valid_tensor
 from ..exceptions import ParameterError
+from ..features.layout import FOOT_CONTACTS, HML263_DIM, ROOT_HEIGHT, ROOT_ROT_VELOCITY
 from ..util import valid_features, valid_finite
 
-#: Channels whose std is divided by ``feat_bias``: root rotation velocity (0),
-#: root xz velocity (1:3), root height (3) and the four foot contacts (259:263).
-FEAT_BIAS_SLICES = (slice(0, 4), slice(259, 263))
+#: Channels whose std is divided by ``feat_bias``: the root channels (rotation
+#: velocity, xz velocity, height) and the four foot contacts.
+FEAT_BIAS_SLICES = (slice(ROOT_ROT_VELOCITY.start, ROOT_HEIGHT.stop), FOOT_CONTACTS)
 
-N_FEATURES = 263
+#: Channels per frame (the name the folder reader uses).
+N_FEATURES = HML263_DIM
 
 
 def _valid_stats(mean, std) -> tuple[np.ndarray, np.ndarray]:
@@ -49,7 +56,8 @@ def training_std(std, *, feat_bias: float = 1.0) -> np.ndarray:
     std : array_like, shape (263,)
         Dataset std (``Std.npy``).
     feat_bias : float, keyword-only
-        Divisor of ``std[0:4]`` and ``std[259:263]``; 1 leaves ``std`` unchanged.
+        Divisor of the :data:`FEAT_BIAS_SLICES` channels of ``std``; 1 leaves
+        ``std`` unchanged.
 
     Returns
     -------
@@ -67,39 +75,60 @@ def training_std(std, *, feat_bias: float = 1.0) -> np.ndarray:
     return std
 
 
-def normalize(features, mean, std) -> np.ndarray:
+def _stats_like(xp, features, mean, std):
+    """``mean``, ``std`` validated, in the namespace, dtype and device of tensor ``features``."""
+    stats = []
+    for name, value in (("mean", mean), ("std", std)):
+        if namespace(value)[1]:
+            value = asarray_like(xp, _valid_stats(mean, std)[name == "std"], features)
+        elif tuple(value.shape) != (N_FEATURES,):
+            raise ParameterError(f"{name} must have shape ({N_FEATURES},), got {tuple(value.shape)}")
+        stats.append(value)
+    return stats
+
+
+def _affine_inputs(features, mean, std, name):
+    """(xp, is_numpy, features, mean, std) validated for either direction."""
+    xp, is_numpy = namespace(features)
+    if is_numpy:
+        return (xp, True, valid_features(features, dim=N_FEATURES, name=name)) + _valid_stats(mean, std)
+    features = valid_tensor(features, name=name, min_ndim=2, last_dim=N_FEATURES)
+    return (xp, False, features) + tuple(_stats_like(xp, features, mean, std))
+
+
+def normalize(features, mean, std):
     """Z-normalise features: ``(features - mean) / std``.
 
     Parameters
     ----------
-    features : array_like, shape (..., T, 263)
+    features : array_like or torch.Tensor, shape (..., T, 263)
         Raw HumanML3D features.
-    mean, std : array_like, shape (263,)
+    mean, std : array_like or torch.Tensor, shape (263,)
         Statistics (``std`` possibly from :func:`training_std`).
 
     Returns
     -------
-    np.ndarray, shape (..., T, 263), float32
+    np.ndarray (float32) or torch.Tensor (the features' dtype), shape (..., T, 263)
     """
-    features = valid_features(features, dim=N_FEATURES)
-    mean, std = _valid_stats(mean, std)
-    return ((features - mean) / std).astype(np.float32, copy=False)
+    xp, is_numpy, features, mean, std = _affine_inputs(features, mean, std, "features")
+    out = (features - mean) / std
+    return xp.astype(out, xp.float32, copy=False) if is_numpy else out
 
 
-def denormalize(features_normalized, mean, std) -> np.ndarray:
+def denormalize(features_normalized, mean, std):
     """Invert :func:`normalize`: ``features_normalized * std + mean``.
 
     Parameters
     ----------
-    features_normalized : array_like, shape (..., T, 263)
-    mean, std : array_like, shape (263,)
+    features_normalized : array_like or torch.Tensor, shape (..., T, 263)
+    mean, std : array_like or torch.Tensor, shape (263,)
         The statistics used to normalise.
 
     Returns
     -------
-    np.ndarray, shape (..., T, 263), float32
+    np.ndarray (float32) or torch.Tensor (the input's dtype), shape (..., T, 263)
         Raw features, as ``motionkit eval`` and ``hml263_to_joints`` expect.
     """
-    features_normalized = valid_features(features_normalized, dim=N_FEATURES, name="features_normalized")
-    mean, std = _valid_stats(mean, std)
-    return (features_normalized * std + mean).astype(np.float32, copy=False)
+    xp, is_numpy, features, mean, std = _affine_inputs(features_normalized, mean, std, "features_normalized")
+    out = features * std + mean
+    return xp.astype(out, xp.float32, copy=False) if is_numpy else out

@@ -26,12 +26,14 @@ Pipeline of :func:`joints_to_hml263` (positions ``(T, 22, 3)``, metres, y-up):
 from __future__ import annotations
 
 import warnings
+from typing import Literal
 
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
 from ..exceptions import ParameterError
-from ..rotations import qbetween, qinv, qmul
+from .._array_api import NUMPY, masked, namespace, take, valid_frame_mask, valid_tensor
+from ..rotations import cont6d_parts, qbetween, qinv, qmul, qmul_parts
 from ..skeleton import (
     FACE_JOINTS,
     HML_NUM_JOINTS,
@@ -39,6 +41,7 @@ from ..skeleton import (
     LEFT_FOOT_JOINTS,
     LEG_LENGTH_JOINTS,
     RIGHT_FOOT_JOINTS,
+    SMPL_JOINT_NAMES,
     T2M_PARENTS,
     T2M_RAW_OFFSETS,
 )
@@ -68,6 +71,7 @@ from .layout import (
 #: spine3 instead of the root (#119).  Both variants keep T - 1 frames: the
 #: velocity channels of the last frame would need frame T.
 VARIANTS = ("humanml3d", "fixed")
+Variant = Literal["humanml3d", "fixed"]
 
 _FORWARD = np.array([0.0, 0.0, 1.0])
 _HEADING_SIGMA_FRAMES = 20.0
@@ -93,6 +97,18 @@ def _bone_paths(parents) -> np.ndarray:
 
 
 _BONE_PATHS = _bone_paths(T2M_PARENTS)
+#: Rest directions of the 21 bones, one (21, 1) column per axis.
+_REST_X, _REST_Y, _REST_Z = T2M_RAW_OFFSETS[1:, :, None].transpose(1, 0, 2)
+#: Shortest bone (m) that still has a direction; real bones are centimetres long.
+_MIN_BONE_LENGTH_M = 1e-6
+#: Frames per block of the per-frame stages of :func:`joints_to_hml263`.  Block
+#: by block, every float64 temporary is at most (21, 256) (43 KB): below glibc's
+#: 128 KiB mmap threshold, so the allocator recycles it instead of mapping and
+#: page-faulting fresh memory for each one (about half the time of a 2000-frame
+#: sequence without blocks), and it stays in cache.
+_FORWARD_BLOCK_FRAMES = 256
+#: Frames per block of :func:`hml263_to_joints` on numpy input (same reason).
+_INVERSE_BLOCK_FRAMES = 1024
 
 
 def _check_variant(variant: str) -> None:
@@ -100,8 +116,22 @@ def _check_variant(variant: str) -> None:
         raise ParameterError(f"variant must be one of {VARIANTS}, got {variant!r}")
 
 
+def _blocks(n_frames: int, size: int) -> list:
+    return [slice(start, min(start + size, n_frames)) for start in range(0, n_frames, size)]
+
+
 def _unit(vectors: np.ndarray) -> np.ndarray:
     return vectors / np.sqrt(np.einsum("...i,...i->...", vectors, vectors))[..., None]
+
+
+def _yaw_rotate(cos_a, sin_a, x, z):
+    """x and z components of vectors turned about +y by the angle of (cos, sin).
+
+    The one yaw rotation of the module: callers pass the components of any
+    memory layout (rows of component-major arrays, or ``v[..., 0]`` / ``v[..., 2]``),
+    numpy or torch.
+    """
+    return cos_a * x + sin_a * z, cos_a * z - sin_a * x
 
 
 # The forward pipeline works on component-major arrays ``(3, J, T)``: x, y and
@@ -138,16 +168,13 @@ def _validate_positions(joints, *, check_up_axis: bool) -> np.ndarray:
     return components
 
 
-def _local_rotations_6d(directions: np.ndarray, root_rot: np.ndarray, ik_parent: np.ndarray) -> np.ndarray:
-    """IK rotations of the 21 bones in 6D, ``(T, 21, 6)``.
+def _swings(directions: np.ndarray):
+    """Swing quaternions ``(w, x, y, z)``, each ``(21, b)``, of unit bone directions ``(3, 21, b)``.
 
-    ``directions`` are unit bone directions ``(3, 21, T)``.  Each bone's swing
-    takes its rest direction u onto its direction v:
-    ``(1 + u.v, u x v) / sqrt(2 (1 + u.v))``.  Its local rotation is
-    ``conj(parent) * swing``, where the parent is the swing of the bone before
-    it, or the root rotation ``root_rot (T, 4)`` (``ik_parent < 0``).
+    Each bone's swing takes its rest direction u onto its direction v:
+    ``(1 + u.v, u x v) / sqrt(2 (1 + u.v))``.
     """
-    rx, ry, rz = T2M_RAW_OFFSETS[1:, :, None].transpose(1, 0, 2)
+    rx, ry, rz = _REST_X, _REST_Y, _REST_Z
     vx, vy, vz = directions
     sw = 1.0 + rx * vx + ry * vy + rz * vz
     sx, sy, sz = ry * vz - rz * vy, rz * vx - rx * vz, rx * vy - ry * vx
@@ -160,28 +187,27 @@ def _local_rotations_6d(directions: np.ndarray, root_rot: np.ndarray, ik_parent:
         sw[opposite], sx[opposite], sy[opposite], sz[opposite] = qbetween(
             rest, directions.transpose(1, 2, 0)[opposite]
         ).T
+    return sw, sx, sy, sz
 
+
+def _local_rotations_6d(directions: np.ndarray, root_rot: np.ndarray, ik_parent: np.ndarray):
+    """IK rotations of the 21 bones in 6D: six components, each ``(21, b)``.
+
+    ``directions (3, 21, b)``; a bone's local rotation is ``conj(parent) * swing``,
+    where the parent is the swing of the bone before it, or the root rotation
+    ``root_rot (b, 4)`` (``ik_parent < 0``).
+    """
+    swing = _swings(directions)
     index = np.maximum(ik_parent, 1) - 1
     from_root = ik_parent < 0
     parent = []
-    for swing_component, root_component in zip((sw, sx, sy, sz), root_rot.T):
+    for axis, (swing_component, root_component) in enumerate(zip(swing, root_rot.T)):
         component = swing_component[index]
-        component[from_root] = root_component[: component.shape[1]]
+        component[from_root] = root_component
+        if axis:  # the conjugate
+            np.negative(component, out=component)
         parent.append(component)
-    pw, px, py, pz = parent
-    w = pw * sw + px * sx + py * sy + pz * sz
-    x = pw * sx - px * sw - py * sz + pz * sy
-    y = pw * sy + px * sz - py * sw - pz * sx
-    z = pw * sz - px * sy + py * sx - pz * sw
-    # First two columns of the rotation matrix of the unit quaternion.
-    six_d = np.empty((6,) + w.shape)
-    six_d[0] = 1.0 - 2.0 * (y * y + z * z)
-    six_d[1] = 2.0 * (x * y + z * w)
-    six_d[2] = 2.0 * (x * z - y * w)
-    six_d[3] = 2.0 * (x * y - z * w)
-    six_d[4] = 1.0 - 2.0 * (x * x + z * z)
-    six_d[5] = 2.0 * (y * z + x * w)
-    return six_d.transpose(2, 1, 0)
+    return cont6d_parts(qmul_parts(parent, swing))
 
 
 def _heading(positions: np.ndarray, *, swap_hips: bool, smooth: bool) -> np.ndarray:
@@ -192,6 +218,14 @@ def _heading(positions: np.ndarray, *, swap_hips: bool, smooth: bool) -> np.ndar
         # The reference unpacks the hip indices in the wrong order here.
         hips = -hips
     across = hips + positions[:, r_shoulder] - positions[:, l_shoulder]
+    flat = across[0] * across[0] + across[2] * across[2]
+    if not np.all(flat > _MIN_BONE_LENGTH_M**2):
+        frame = int(np.flatnonzero(~(flat > _MIN_BONE_LENGTH_M**2))[0])
+        raise ParameterError(
+            f"hips and shoulders (joints {l_hip}, {r_hip}, {l_shoulder}, {r_shoulder}) give no facing "
+            f"direction on frame {frame}: their left-right vector is vertical or zero; expected a body "
+            f"with distinct left and right hips and shoulders"
+        )
     across = across / np.sqrt((across * across).sum(axis=0))
     # cross(+y, across) = (across_z, 0, -across_x): the heading lies in the xz plane.
     forward = np.zeros((across.shape[1], 3))
@@ -202,6 +236,18 @@ def _heading(positions: np.ndarray, *, swap_hips: bool, smooth: bool) -> np.ndar
     return _unit(forward)
 
 
+def _raise_short_bone(lengths: np.ndarray, first_frame: int) -> None:
+    short = ~(lengths >= _MIN_BONE_LENGTH_M)
+    frame = int(np.flatnonzero(short.any(axis=0))[0])
+    joint = int(np.flatnonzero(short[:, frame])[0]) + 1
+    parent = int(T2M_PARENTS[joint])
+    raise ParameterError(
+        f"joint {joint} ({SMPL_JOINT_NAMES[joint]}) coincides with its parent {parent} "
+        f"({SMPL_JOINT_NAMES[parent]}) on frame {first_frame + frame}: a bone shorter than "
+        f"{_MIN_BONE_LENGTH_M:g} m has no direction; expected distinct joint positions"
+    )
+
+
 def _retarget(positions: np.ndarray):
     """Keep every bone direction, take the target skeleton's bone lengths.
 
@@ -210,19 +256,34 @@ def _retarget(positions: np.ndarray):
     ``uniform_skeleton`` (IK on the source, then FK with the target offsets),
     whose rotations cancel out exactly.
     """
-    bones = positions[:, 1:] - positions[:, T2M_PARENTS[1:]]
-    lengths = np.sqrt((bones * bones).sum(axis=0))
-    directions = bones / lengths
-    src_leg = sum(lengths[j - 1, 0] for j in LEG_LENGTH_JOINTS)
+    out = np.empty_like(positions)
+    directions = np.empty((3, HML_NUM_JOINTS - 1, positions.shape[2]))
     tgt_leg = sum(HML_TARGET_BONE_LENGTHS[j] for j in LEG_LENGTH_JOINTS)
-    # Each joint = scaled root + the sum of the bones on its path from the root.
-    out = _BONE_PATHS @ (directions * HML_TARGET_BONE_LENGTHS[1:, None])
-    out += positions[:, :1] * (tgt_leg / src_leg)
+    for block in _blocks(positions.shape[2], _FORWARD_BLOCK_FRAMES):
+        chunk = positions[:, :, block]
+        bones = chunk[:, 1:] - chunk[:, T2M_PARENTS[1:]]
+        lengths = np.sqrt((bones * bones).sum(axis=0))
+        if not np.all(lengths >= _MIN_BONE_LENGTH_M):
+            _raise_short_bone(lengths, block.start)
+        if block.start == 0:
+            root_scale = tgt_leg / sum(lengths[j - 1, 0] for j in LEG_LENGTH_JOINTS)
+        np.divide(bones, lengths, out=directions[:, :, block])
+        # Each joint = scaled root + the sum of the bones on its path from the root.
+        joints = _BONE_PATHS @ (directions[:, :, block] * HML_TARGET_BONE_LENGTHS[1:, None])
+        joints += chunk[:, :1] * root_scale
+        out[:, :, block] = joints
     return out, directions
 
 
-def foot_contacts(positions: np.ndarray, *, threshold: float = 0.002) -> np.ndarray:
-    """Binary foot contacts ``(T - 1, 4)``: left ankle, left toe, right ankle, right toe.
+def _contacts(xp, positions, threshold: float):
+    """Foot contacts ``(..., T - 1, 4)`` (bool) of positions ``(..., T, J, 3)`` in namespace ``xp``."""
+    feet = take(xp, positions, LEFT_FOOT_JOINTS + RIGHT_FOOT_JOINTS, axis=-2)
+    step = feet[..., 1:, :, :] - feet[..., :-1, :, :]
+    return xp.sum(step * step, axis=-1) < threshold
+
+
+def foot_contacts(positions, *, threshold: float = 0.002):
+    """Binary foot contacts ``(..., T - 1, 4)``: left ankle, left toe, right ankle, right toe.
 
     A joint is in contact on frame t when its squared displacement to frame
     t + 1, summed over x, y, z, is below ``threshold`` (m^2 per frame).  The
@@ -231,23 +292,20 @@ def foot_contacts(positions: np.ndarray, *, threshold: float = 0.002) -> np.ndar
 
     Parameters
     ----------
-    positions : np.ndarray, shape (T, J, 3)
+    positions : np.ndarray or torch.Tensor, shape (..., T, J, 3)
         Joint positions (SMPL order) in metres.
+
+    Returns
+    -------
+    np.ndarray (float32) or torch.Tensor (the input's dtype and device), shape (..., T - 1, 4)
+        0/1 labels; a step function, so no gradient flows through them.
     """
-    positions = valid_joints(positions, min_joints=max(RIGHT_FOOT_JOINTS) + 1, min_frames=2)
-    return _foot_contacts(np.asarray(positions, dtype=np.float64).transpose(2, 1, 0), threshold)
-
-
-def _foot_contacts(positions: np.ndarray, threshold: float) -> np.ndarray:
-    """:func:`foot_contacts` of component-major positions ``(3, J, T)``."""
-    step = np.diff(positions[:, list(LEFT_FOOT_JOINTS + RIGHT_FOOT_JOINTS)], axis=2)
-    return ((step * step).sum(axis=0) < threshold).T.astype(np.float32)
-
-
-def _yaw_rotate_components(components: np.ndarray, cos_a, sin_a) -> np.ndarray:
-    """Rotate component-major vectors ``(3, ...)`` about +y (cos / sin broadcast over ``...``)."""
-    x, y, z = components
-    return np.stack([cos_a * x + sin_a * z, y, cos_a * z - sin_a * x])
+    xp, is_numpy = namespace(positions)
+    if is_numpy:
+        positions = valid_joints(positions, min_joints=max(RIGHT_FOOT_JOINTS) + 1, min_frames=2, batched=True)
+        return xp.astype(_contacts(xp, xp.astype(positions, xp.float64), threshold), xp.float32)
+    positions = valid_tensor(positions, name="positions", min_ndim=3, last_dim=3, min_frames=2, frame_axis=-3)
+    return xp.astype(_contacts(xp, positions, threshold), positions.dtype)
 
 
 def _canonicalize(positions: np.ndarray, *, fixed: bool):
@@ -267,7 +325,10 @@ def _canonicalize(positions: np.ndarray, *, fixed: bool):
         # heading, and the IK with the smoothed, swapped one.
         face_direction = _heading(positions[:, :, :1], swap_hips=False, smooth=False)[0]
     cos_a, sin_a = _yaw_cos_sin(qbetween(face_direction, _FORWARD))
-    return _yaw_rotate_components(positions, cos_a, sin_a), _yaw_rotate_components(directions, cos_a, sin_a)
+    for array in (positions, directions):
+        for block in _blocks(array.shape[2], _FORWARD_BLOCK_FRAMES):
+            array[0, :, block], array[2, :, block] = _yaw_rotate(cos_a, sin_a, array[0, :, block], array[2, :, block])
+    return positions, directions
 
 
 def canonical_positions(joints, *, variant: str = "humanml3d", check_up_axis: bool = True) -> np.ndarray:
@@ -296,7 +357,7 @@ def joints_to_hml263(
     joints,
     *,
     feet_threshold: float = 0.002,
-    variant: str = "humanml3d",
+    variant: Variant = "humanml3d",
     check_up_axis: bool = True,
 ) -> np.ndarray:
     """Joint positions to HumanML3D 263-dim features.
@@ -306,7 +367,7 @@ def joints_to_hml263(
     joints : array_like, shape (T, J, 3), J >= 22
         Joint positions in metres, y-up, SMPL joint order, already at the
         target frame rate (20 FPS for HumanML3D).  Only the first 22 joints
-        are used.
+        are used.  numpy only (the Gaussian heading smoothing is scipy's).
     feet_threshold : float
         Squared displacement per frame (m^2) under which a foot joint is in
         contact (HumanML3D: 0.002 at 20 FPS).
@@ -326,7 +387,9 @@ def joints_to_hml263(
     ------
     motionkit.ParameterError
         Wrong rank, fewer than 22 joints, fewer than 2 frames, NaN/inf,
-        implausible bone lengths (e.g. centimetres) or z-up input.
+        implausible bone lengths (e.g. centimetres), z-up input, or degenerate
+        input: a zero-length bone or hips and shoulders with no facing
+        direction (the message names the joint and the first frame).
 
     Examples
     --------
@@ -340,8 +403,7 @@ def joints_to_hml263(
     positions, directions = _canonicalize(_validate_positions(joints, check_up_axis=check_up_axis), fixed=fixed)
     n_out = positions.shape[2] - 1
     features = np.empty((n_out, HML263_DIM), dtype=np.float32)
-
-    features[:, FOOT_CONTACTS] = _foot_contacts(positions, feet_threshold)
+    features[:, FOOT_CONTACTS] = _contacts(NUMPY, positions.transpose(2, 1, 0), feet_threshold)
 
     heading = _heading(positions, swap_hips=not fixed, smooth=True)
     root_rot = qbetween(heading, np.broadcast_to(_FORWARD, heading.shape))
@@ -351,141 +413,160 @@ def joints_to_hml263(
         heading_change = np.where(heading_change[:, :1] < 0, -heading_change, heading_change)
     features[:, ROOT_ROT_VELOCITY] = np.arcsin(np.clip(heading_change[:, 2:3], -1.0, 1.0))
 
-    # IK swing rotations of frames 0 .. T-2 (the last frame is not kept).
-    rot6d = _local_rotations_6d(
-        directions[:, :, :-1], root_rot, _IK_PARENT_FIXED if fixed else _IK_PARENT_REFERENCE
-    )
-    features[:, ROTATIONS_6D] = rot6d.reshape(n_out, -1)
-
     # Root rotations are pure yaws (the heading has no y component), so they
     # are applied as 2D rotations in the xz plane.
     cos_a, sin_a = _yaw_cos_sin(root_rot)
-    root = positions[:, 0]
     frame = slice(None, -1) if fixed else slice(1, None)
-    root_velocity = _yaw_rotate_components(np.diff(root, axis=1), cos_a[frame], sin_a[frame])
-    features[:, ROOT_LINEAR_VELOCITY] = root_velocity[[0, 2]].T
+    root_x, root_z = positions[0, 0], positions[2, 0]
+    velocity_x, velocity_z = _yaw_rotate(cos_a[frame], sin_a[frame], np.diff(root_x), np.diff(root_z))
+    features[:, ROOT_LINEAR_VELOCITY.start] = velocity_x
+    features[:, ROOT_LINEAR_VELOCITY.start + 1] = velocity_z
+    features[:, ROOT_HEIGHT.start] = positions[1, 0, :-1]
 
-    ric = positions[:, :, :-1].copy()
-    ric[0] -= root[0, :-1]
-    ric[2] -= root[2, :-1]
-    ric = _yaw_rotate_components(ric, cos_a[:-1], sin_a[:-1])
-    features[:, ROOT_HEIGHT] = ric[1, 0, :, None]
-    features[:, RIC_POSITIONS] = ric[:, 1:].transpose(2, 1, 0).reshape(n_out, -1)
-    local_velocity = _yaw_rotate_components(np.diff(positions, axis=2), cos_a[:-1], sin_a[:-1])
-    features[:, LOCAL_VELOCITIES] = local_velocity.transpose(2, 1, 0).reshape(n_out, -1)
+    ik_parent = _IK_PARENT_FIXED if fixed else _IK_PARENT_REFERENCE
+    for block in _blocks(n_out, _FORWARD_BLOCK_FRAMES):
+        _encode_block(positions, directions, root_rot[block], cos_a[block], sin_a[block], ik_parent,
+                      block, features[block])
+    if not np.isfinite(features.sum()):
+        frame = int(np.flatnonzero(~np.isfinite(features).all(axis=1))[0])
+        raise ParameterError(f"joints_to_hml263 produced non-finite features from frame {frame}: degenerate input")
     return features
 
 
-def _yaw_cos_sin(quaternions: np.ndarray):
+def _encode_block(positions, directions, root_rot, cos_a, sin_a, ik_parent, block, features) -> None:
+    """Rotations, RIC positions and local velocities of the frames ``block`` into ``features (b, 263)``."""
+    n = features.shape[0]
+    rotations = features[:, ROTATIONS_6D].reshape(n, HML_NUM_JOINTS - 1, 6)
+    for index, component in enumerate(_local_rotations_6d(directions[:, :, block], root_rot, ik_parent)):
+        rotations[:, :, index] = component.T
+    here = positions[:, :, block]
+    # RIC: root-relative in x and z, then turned into the heading frame.
+    ric = features[:, RIC_POSITIONS].reshape(n, HML_NUM_JOINTS - 1, 3)
+    ric_x, ric_z = _yaw_rotate(cos_a, sin_a, here[0, 1:] - here[0, :1], here[2, 1:] - here[2, :1])
+    ric[:, :, 0], ric[:, :, 1], ric[:, :, 2] = ric_x.T, here[1, 1:].T, ric_z.T
+    step = positions[:, :, block.start + 1 : block.stop + 1] - here
+    velocity = features[:, LOCAL_VELOCITIES].reshape(n, HML_NUM_JOINTS, 3)
+    velocity_x, velocity_z = _yaw_rotate(cos_a, sin_a, step[0], step[2])
+    velocity[:, :, 0], velocity[:, :, 1], velocity[:, :, 2] = velocity_x.T, step[1].T, velocity_z.T
+
+
+def _yaw_cos_sin(quaternions):
     """cos and sin of the angle of yaw quaternions ``(w, 0, y, 0)``."""
     w, y = quaternions[..., 0], quaternions[..., 2]
     return 1.0 - 2.0 * y * y, 2.0 * w * y
 
 
-def _yaw_rotate(vectors: np.ndarray, cos_a: np.ndarray, sin_a: np.ndarray) -> np.ndarray:
-    """Rotate ``(..., 3)`` vectors about +y by the angle with the given cos / sin."""
-    out = np.empty_like(vectors)
-    x, y, z = vectors[..., 0], vectors[..., 1], vectors[..., 2]
-    out[..., 0] = cos_a * x + sin_a * z
-    out[..., 1] = y
-    out[..., 2] = -sin_a * x + cos_a * z
-    return out
+def _recover_root(xp, data, variant: str):
+    """Root motion of channels 0:4 ``(..., T, >=4)``, in the namespace ``xp``.
+
+    Returns the half-angles ``(..., T)``, cos and sin of the world-from-heading
+    yaw (a turn by ``-2 * half_angle``) and the root x, y, z, each ``(..., T)``.
+    """
+    zero = xp.zeros_like(data[..., :1, 0])
+    half_angle = xp.concat([zero, xp.cumulative_sum(data[..., :-1, 0], axis=-1)], axis=-1)
+    cos_a, sin_a = xp.cos(2.0 * half_angle), -xp.sin(2.0 * half_angle)
+    # The reference stores the velocity of t -> t+1 in the heading frame of t + 1,
+    # the fixed variant in that of t.
+    frame = slice(None, -1) if variant == "fixed" else slice(1, None)
+    step_x, step_z = _yaw_rotate(cos_a[..., frame], sin_a[..., frame], data[..., :-1, 1], data[..., :-1, 2])
+    root_x = xp.concat([zero, xp.cumulative_sum(step_x, axis=-1)], axis=-1)
+    root_z = xp.concat([zero, xp.cumulative_sum(step_z, axis=-1)], axis=-1)
+    return half_angle, cos_a, sin_a, (root_x, data[..., 3], root_z)
 
 
-def _recover_root(data: np.ndarray, variant: str):
-    """Half-angles (..., T) and root positions (..., T, 3) from float64 channels 0:4."""
-    half_angle = np.zeros(data.shape[:-1])
-    np.cumsum(data[..., :-1, 0], axis=-1, out=half_angle[..., 1:])
-    # Inverse heading rotation, applied as a plain yaw by -2 * half_angle.
-    cos_a, sin_a = np.cos(2.0 * half_angle), -np.sin(2.0 * half_angle)
-    step = np.zeros(data.shape[:-1] + (3,))
-    step[..., 1:, 0] = data[..., :-1, 1]
-    step[..., 1:, 2] = data[..., :-1, 2]
-    if variant == "fixed":
-        # Velocity of t -> t+1 is stored in the heading frame of t.
-        step[..., 1:, :] = _yaw_rotate(step[..., 1:, :], cos_a[..., :-1], sin_a[..., :-1])
-    else:
-        # The reference stores it in the heading frame of t + 1.
-        step = _yaw_rotate(step, cos_a, sin_a)
-    root_position = np.cumsum(step, axis=-2)
-    root_position[..., 1] = data[..., 3]
-    return half_angle, cos_a, sin_a, root_position
+def _place_joints(xp, ric, cos_a, sin_a, root):
+    """Joints ``(..., T, 22, 3)`` from RIC channels ``(..., T, 63)``, the heading yaw and the root x, y, z."""
+    ric = xp.reshape(ric, tuple(ric.shape[:-1]) + (HML_NUM_JOINTS - 1, 3))
+    root_x, root_y, root_z = root
+    turned_x, turned_z = _yaw_rotate(cos_a[..., None], sin_a[..., None], ric[..., 0], ric[..., 2])
+    body = xp.stack([turned_x + root_x[..., None], ric[..., 1], turned_z + root_z[..., None]], axis=-1)
+    return xp.concat([xp.stack([root_x, root_y, root_z], axis=-1)[..., None, :], body], axis=-2)
 
 
-def recover_root(features, *, variant: str = "humanml3d"):
+def _valid_input(features):
+    """(xp, is_numpy, validated features) of 263-dim input, numpy or tensor."""
+    xp, is_numpy = namespace(features)
+    if is_numpy:
+        return xp, True, valid_features(features, dim=HML263_DIM)
+    return xp, False, valid_tensor(features, name="features", min_ndim=2, last_dim=HML263_DIM)
+
+
+def recover_root(features, *, variant: Variant = "humanml3d", lengths=None, mask=None):
     """Root heading and position from 263-dim features (``recover_root_rot_pos``).
 
     Parameters
     ----------
-    features : array_like, shape (..., T, 263)
+    features : array_like or torch.Tensor, shape (..., T, 263)
+        A tensor stays on its device, keeps its dtype and its gradient.
     variant : {"humanml3d", "fixed"}
         The variant the features were made with.
+    lengths, mask : optional
+        For a padded batch ``(B, T, 263)``: valid frames per sequence ``(B,)``
+        or a boolean ``(B, T)`` mask; padded frames of the outputs are 0.
 
     Returns
     -------
-    heading : np.ndarray, shape (..., T)
+    heading : shape (..., T)
         Half-angle (radians) of each frame's root rotation about +y; the
         rotation that turns the world into the heading frame is a turn by
         ``2 * heading``.
-    root_position : np.ndarray, shape (..., T, 3)
-        Root position in metres.
+    root_position : shape (..., T, 3)
+        Root position in metres.  float64 for numpy input.
     """
     _check_variant(variant)
-    data = valid_features(features, dim=HML263_DIM)[..., :4].astype(np.float64)
-    half_angle, _, _, root_position = _recover_root(data, variant)
-    return half_angle, root_position
+    xp, is_numpy, array = _valid_input(features)
+    data = xp.astype(array[..., :4], xp.float64) if is_numpy else array[..., :4]
+    half_angle, _, _, root = _recover_root(xp, data, variant)
+    valid = valid_frame_mask(xp, data, lengths=lengths, mask=mask, n_frames=data.shape[-2])
+    return masked(xp, half_angle, valid, trailing=0), masked(xp, xp.stack(root, axis=-1), valid, trailing=1)
 
 
-def hml263_to_joints(features, *, variant: str = "humanml3d") -> np.ndarray:
+def hml263_to_joints(features, *, variant: Variant = "humanml3d", lengths=None, mask=None):
     """263-dim features back to joint positions (``recover_from_ric``).
 
     Parameters
     ----------
-    features : array_like, shape (..., T, 263)
+    features : array_like or torch.Tensor, shape (..., T, 263)
         HumanML3D features (not normalised), batched over any leading axes.
+        A tensor stays on its device and keeps its dtype and its gradient.
     variant : {"humanml3d", "fixed"}
         The variant the features were made with.
+    lengths, mask : optional
+        For a padded batch ``(B, T, 263)``: valid frames per sequence ``(B,)``
+        or a boolean ``(B, T)`` mask.  Padded frames of the output are 0 and
+        get no gradient; valid frames never depend on padding (the recovery
+        is causal in time).
 
     Returns
     -------
-    np.ndarray, shape (..., T, 22, 3)
-        Joint positions in metres, y-up; float32 for float32 input.
+    np.ndarray or torch.Tensor, shape (..., T, 22, 3)
+        Joint positions in metres, y-up; numpy: float32 for float32 input
+        (computed in float64), else float64; a tensor: the input's dtype.
     """
     _check_variant(variant)
-    array = valid_features(features, dim=HML263_DIM)
+    xp, is_numpy, array = _valid_input(features)
+    valid = valid_frame_mask(xp, array, lengths=lengths, mask=mask, n_frames=array.shape[-2])
+    if not is_numpy:
+        half_angle, cos_a, sin_a, root = _recover_root(xp, array, variant)
+        joints = _place_joints(xp, array[..., RIC_POSITIONS], cos_a, sin_a, root)
+        return masked(xp, joints, valid, trailing=2)
     out_dtype = np.float32 if array.dtype == np.float32 else np.float64
-    joints = np.empty(array.shape[:-1] + (HML_NUM_JOINTS, 3), dtype=out_dtype)
-    if array.ndim == 2:
-        _recover_joints(array, variant, joints)
-        return joints
-    # Batches go through in blocks of about _BLOCK_FRAMES frames, so that the
-    # float64 temporaries stay in cache (2-3x faster than one huge block).
     n_frames = array.shape[-2]
     flat_in = array.reshape(-1, n_frames, HML263_DIM)
-    flat_out = joints.reshape(-1, n_frames, HML_NUM_JOINTS, 3)
-    step = max(1, _BLOCK_FRAMES // n_frames)
-    for start in range(0, len(flat_in), step):
-        _recover_joints(flat_in[start : start + step], variant, flat_out[start : start + step])
-    return joints
-
-
-#: Frames recovered at a time by :func:`hml263_to_joints` on batches.
-_BLOCK_FRAMES = 4096
-
-
-def _recover_joints(features: np.ndarray, variant: str, out: np.ndarray) -> None:
-    """recover_from_ric of validated ``(..., T, 263)`` features into ``out (..., T, 22, 3)``."""
-    # Only the root channels and the RIC positions are needed.
-    data = features[..., : RIC_POSITIONS.stop].astype(np.float64)
-    _, cos_a, sin_a, root_position = _recover_root(data, variant)
-    lead = data.shape[:-1]
-    ric = _yaw_rotate(
-        data[..., RIC_POSITIONS].reshape(lead + (HML_NUM_JOINTS - 1, 3)), cos_a[..., None], sin_a[..., None]
-    )
-    out[..., 0, :] = root_position
-    out[..., 1:, 0] = ric[..., 0] + root_position[..., None, 0]
-    out[..., 1:, 1] = ric[..., 1]
-    out[..., 1:, 2] = ric[..., 2] + root_position[..., None, 2]
+    joints = np.empty(flat_in.shape[:2] + (HML_NUM_JOINTS, 3), dtype=out_dtype)
+    # In blocks of about _INVERSE_BLOCK_FRAMES frames (whole sequences, or
+    # stretches of one long sequence once its root is known), so that the
+    # float64 temporaries stay small and in cache.
+    sequences = max(1, _INVERSE_BLOCK_FRAMES // n_frames)
+    for start in range(0, len(flat_in), sequences):
+        data = flat_in[start : start + sequences, :, : RIC_POSITIONS.stop].astype(np.float64)
+        _, cos_a, sin_a, root = _recover_root(xp, data, variant)
+        for block in _blocks(n_frames, _INVERSE_BLOCK_FRAMES):
+            joints[start : start + sequences, block] = _place_joints(
+                xp, data[:, block, RIC_POSITIONS], cos_a[:, block], sin_a[:, block], tuple(r[:, block] for r in root)
+            )
+    joints = joints.reshape(array.shape[:-1] + (HML_NUM_JOINTS, 3))
+    return masked(xp, joints, valid, trailing=2)
 
 
 def mean_std(feature_arrays, *, skip_nan: bool = True):
