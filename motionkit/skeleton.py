@@ -105,14 +105,18 @@ def bone_lengths(joints, parents=T2M_PARENTS):
 
     Returns
     -------
-    np.ndarray (float64) or torch.Tensor, shape (..., J)
+    np.ndarray (float64) or torch.Tensor (the input's dtype), shape (..., J)
     """
     from ._array_api import namespace, take
 
     xp, is_numpy = namespace(joints)
     parents = np.asarray(parents)
     if is_numpy:
-        joints = xp.astype(xp.asarray(joints), xp.float64)
+        joints = np.asarray(joints)
+        if not np.issubdtype(joints.dtype, np.floating):
+            joints = joints.astype(np.float64)
     bones = joints[..., 1:, :] - take(xp, joints, parents[1:], axis=-2)
     lengths = xp.sqrt(xp.sum(bones * bones, axis=-1))
-    return xp.concat([xp.zeros_like(lengths[..., :1]), lengths], axis=-1)
+    lengths = xp.concat([xp.zeros_like(lengths[..., :1]), lengths], axis=-1)
+    # numpy: computed in the input's precision, returned as float64.
+    return xp.astype(lengths, xp.float64) if is_numpy else lengths
