@@ -65,3 +65,24 @@ def test_bad_input(args, message):
     else:
         with pytest.raises(ParameterError, match=message):
             resample(*args)
+
+
+@pytest.mark.parametrize("dtype", [np.float16, np.float32, np.float64])
+@pytest.mark.parametrize("rates", [(20, 60), (30, 20), (20, 30), (24, 60), (59.94, 20), (20, 7)])
+def test_constant_signal_stays_bitwise_constant(dtype, rates):
+    # Issue 10 #4: x0 (1 - w) + x1 w added ~3.6e-8 m of float32 jitter to a
+    # frozen pose at 20 -> 60 FPS, which kinematic beats counted as motion.
+    pose = np.random.default_rng(3).normal(size=(22, 3)).astype(dtype)
+    frozen = np.broadcast_to(pose, (41, 22, 3))
+    out = resample(frozen, *rates, method="linear")
+    assert out.dtype == dtype and len(out) == resampled_length(41, *rates)
+    np.testing.assert_array_equal(out, np.broadcast_to(pose, out.shape))
+    assert out.tobytes() == np.ascontiguousarray(np.broadcast_to(pose, out.shape)).tobytes()
+
+
+@pytest.mark.parametrize("rates", [(1e-300, 20), (20, 1e-300), (20, 20001), (20001, 20)])
+def test_frame_rate_ratio_out_of_range(rates):
+    with pytest.raises(ParameterError, match=r"src_fps / dst_fps must lie in \[1/1000, 1000\]"):
+        resample(np.zeros((4, 3)), *rates)
+    with pytest.raises(ParameterError, match="src_fps / dst_fps"):
+        resampled_length(4, *rates)

@@ -158,7 +158,9 @@ def _validate_positions(joints, *, check_up_axis: bool) -> np.ndarray:
     components = np.ascontiguousarray(positions[:, :HML_NUM_JOINTS].transpose(2, 1, 0), dtype=np.float64)
     if check_up_axis:
         spine = components[:, 12] - components[:, 0]
-        mean_spine = (spine / np.sqrt((spine * spine).sum(axis=0))).mean(axis=1)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            # A zero-length spine is reported by the bone check of _retarget.
+            mean_spine = (spine / np.sqrt((spine * spine).sum(axis=0))).mean(axis=1)
         if abs(mean_spine[2]) > 0.8 and abs(mean_spine[1]) < 0.3:
             raise ParameterError(
                 "joints look z-up (the pelvis-to-neck direction points along z in most frames); "
