@@ -69,6 +69,11 @@ class MCMConfig:
     text_drop_prob: float = 0.1
     #: Probability of dropping the audio in the control stage (audio guidance).
     audio_drop_prob: float = 0.0
+    #: MDM's geometric losses on the recovered joints (mcm.geometry_loss): position,
+    #: velocity and foot-contact weights; 0 (off) in every preset.
+    geometry_position_weight: float = 0.0
+    geometry_velocity_weight: float = 0.0
+    geometry_foot_weight: float = 0.0
     log_every: int = 100
     save_every: int = 5000
     seed: int = 0

@@ -25,6 +25,7 @@ from motionkit.data import ConvertedFolder, MotionWindows, audio_mean_std
 from .checkpoint import build_model, read_checkpoint, save_checkpoint
 from .config import MCMConfig
 from .diffusion import GaussianDiffusion
+from .geometry_loss import GeometryLoss
 from .model import MCM
 from .text import TextEncoder, get_text_encoder
 
@@ -106,6 +107,8 @@ class Trainer:
         self.noise_generator = torch.Generator().manual_seed(int(seed))
         self.step_count = 0
         self.losses: list[float] = []
+        self.geometry = GeometryLoss.from_config(config, windows.mean, windows.std)
+        self.geometry_terms: dict = {}  # the last batch's unweighted geometric terms
 
     @property
     def batch_size(self) -> int:
@@ -138,13 +141,19 @@ class Trainer:
         tokens = self.text_encoder(tensors["caption"]).to(self.device)
         text = self.model.encode_text(tokens, keep=text_keep)
 
+        predicted = {}
+
         def model_fn(x_t, t):
-            return self.model(x_t, t, text, valid=tensors["valid"], audio=tensors["audio"], audio_keep=audio_keep)
+            predicted["x0"] = self.model(x_t, t, text, valid=tensors["valid"], audio=tensors["audio"], audio_keep=audio_keep)
+            return predicted["x0"]
 
         losses = self.diffusion.training_loss(
             model_fn, tensors["motion"], timesteps.to(self.device), noise.to(self.device), valid=tensors["valid"]
         )
-        return losses.mean()
+        if self.geometry is None:
+            return losses.mean()
+        geometric, self.geometry_terms = self.geometry(predicted["x0"], tensors["motion"], tensors["valid"])
+        return losses.mean() + geometric
 
     def draw_timesteps_and_noise(self, batch: dict) -> tuple[torch.Tensor, torch.Tensor]:
         timesteps = torch.from_numpy(self.rng.integers(0, self.diffusion.num_steps, size=len(batch["id"])))
@@ -238,6 +247,7 @@ def make_trainer(
                 for key in (
                     "lr", "adam_betas", "weight_decay", "grad_clip", "batch_size_control", "steps_control",
                     "text_drop_prob", "audio_drop_prob", "log_every", "save_every", "seed",
+                    "geometry_position_weight", "geometry_velocity_weight", "geometry_foot_weight",
                 )
             }
             model_config = model_config.replace(**training_fields)
