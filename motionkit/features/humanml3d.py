@@ -517,7 +517,8 @@ def recover_root(features, *, variant: Variant = "humanml3d", lengths=None, mask
     """
     _check_variant(variant)
     xp, is_numpy, array = _valid_input(features)
-    data = xp.astype(array[..., :4], xp.float64) if is_numpy else array[..., :4]
+    data = array[..., : ROOT_HEIGHT.stop]
+    data = xp.astype(data, xp.float64) if is_numpy else data
     half_angle, _, _, root = _recover_root(xp, data, variant)
     valid = valid_frame_mask(xp, data, lengths=lengths, mask=mask, n_frames=data.shape[-2])
     return masked(xp, half_angle, valid, trailing=0), masked(xp, xp.stack(root, axis=-1), valid, trailing=1)
@@ -549,8 +550,11 @@ def hml263_to_joints(features, *, variant: Variant = "humanml3d", lengths=None, 
     xp, is_numpy, array = _valid_input(features)
     valid = valid_frame_mask(xp, array, lengths=lengths, mask=mask, n_frames=array.shape[-2])
     if not is_numpy:
-        half_angle, cos_a, sin_a, root = _recover_root(xp, array, variant)
-        joints = _place_joints(xp, array[..., RIC_POSITIONS], cos_a, sin_a, root)
+        # Slice the used channels once: the backward of every slice of the
+        # (B, T, 263) input would otherwise fill a full-size zero gradient.
+        data = array[..., : RIC_POSITIONS.stop]
+        _, cos_a, sin_a, root = _recover_root(xp, data[..., : ROOT_HEIGHT.stop], variant)
+        joints = _place_joints(xp, data[..., RIC_POSITIONS], cos_a, sin_a, root)
         return masked(xp, joints, valid, trailing=2)
     out_dtype = np.float32 if array.dtype == np.float32 else np.float64
     n_frames = array.shape[-2]
@@ -562,7 +566,7 @@ def hml263_to_joints(features, *, variant: Variant = "humanml3d", lengths=None, 
     sequences = max(1, _INVERSE_BLOCK_FRAMES // n_frames)
     for start in range(0, len(flat_in), sequences):
         data = flat_in[start : start + sequences, :, : RIC_POSITIONS.stop].astype(np.float64)
-        _, cos_a, sin_a, root = _recover_root(xp, data, variant)
+        _, cos_a, sin_a, root = _recover_root(xp, data[..., : ROOT_HEIGHT.stop], variant)
         for block in _blocks(n_frames, _INVERSE_BLOCK_FRAMES):
             joints[start : start + sequences, block] = _place_joints(
                 xp, data[:, block, RIC_POSITIONS], cos_a[:, block], sin_a[:, block], tuple(r[:, block] for r in root)

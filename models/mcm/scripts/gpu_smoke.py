@@ -50,6 +50,32 @@ def _timed_steps(trainer, steps: int, device: str) -> dict:
     }
 
 
+def _representation_check(data_dir: Path, device: str) -> dict:
+    """motionkit's hml263_to_joints on ``device`` against numpy, and a timed (64, 196) forward + backward."""
+    from motionkit.features import hml263_to_joints
+
+    clips = [np.load(path) for path in sorted((data_dir / "new_joint_vecs").glob("*.npy"))[:8]]
+    frames = 196
+    batch = np.stack([np.resize(clips[i % len(clips)], (frames, 263)) for i in range(64)]).astype(np.float64)
+    expected = hml263_to_joints(batch)
+    result = {}
+    for dtype, tolerance in ((torch.float64, 1e-10), (torch.float32, 1e-5)):
+        got = hml263_to_joints(torch.from_numpy(batch).to(device=device, dtype=dtype)).double().cpu().numpy()
+        error = float(np.abs(got - expected).max())
+        result[f"max_error_{str(dtype)[6:]}"] = error
+        result[f"within_{tolerance:g}_{str(dtype)[6:]}"] = error <= tolerance
+    features = torch.from_numpy(batch).to(device=device, dtype=torch.float32).requires_grad_()
+    times = []
+    for _ in range(21):
+        _sync(device)
+        started = time.perf_counter()
+        hml263_to_joints(features).square().sum().backward()
+        _sync(device)
+        times.append(time.perf_counter() - started)
+    result["forward_backward_ms_b64_t196_float32"] = 1e3 * float(np.median(times[1:]))
+    return result
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--data", help="converted folder with audio_features/ (default: synthetic)")
@@ -86,6 +112,8 @@ def main() -> None:
         work / "synthetic", n_clips=48, n_frames=config.max_frames + 20, seed=0, audio_dim=35
     )
     results["data"] = {"dir": str(data_dir), "seconds": time.perf_counter() - started}
+    results["representation"] = _representation_check(data_dir, args.device)
+    print(json.dumps({"representation": results["representation"]}), flush=True)
 
     trainer = mcm.make_trainer(data_dir, stage="text", config=config, device=args.device, seed=0)
     results["parameters_main"] = sum(p.numel() for p in trainer.model.parameters())
