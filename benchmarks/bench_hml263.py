@@ -3,6 +3,7 @@
 Usage::
 
     python benchmarks/bench_hml263.py [--frames 400] [--repeat 50] [--reference-dir DIR]
+                                      [--lengths 200,640,1000,2000]
 
 Prints frames per second for ``joints_to_hml263`` and ``hml263_to_joints`` on
 one sequence, on a batch (``hml263_to_joints`` of a padded ``(B, T, 263)``
@@ -13,7 +14,11 @@ module ``hml3d_reference.py`` exposing ``process_file``, ``recover_from_ric``
 and the globals of ``motion_representation.ipynb``, importing ``common/`` of
 the HumanML3D repository; see benchmarks/README.md).  With it, the same
 sequence is timed through the reference in the same process, interleaved
-with motionkit, so that both see the same machine load.
+with motionkit, so that both see the same machine load, and again at every
+length of ``--lengths`` (the issue-9 goal: >= 20x from 200 to 2,000 frames).
+Times are process CPU times (``time.process_time``), which a machine shared
+with other jobs inflates less than wall time; both sides are measured the
+same way, torch on one thread.
 """
 
 from __future__ import annotations
@@ -53,6 +58,7 @@ def main() -> None:
     parser.add_argument("--folder-size", type=int, default=256)
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--reference-dir", default=None)
+    parser.add_argument("--lengths", default="200,640,1000,2000", help="frame counts of the reference sweep")
     args = parser.parse_args()
 
     joints = _sequence(args.frames)
@@ -92,20 +98,32 @@ def main() -> None:
         ref = _load_reference(args.reference_dir)
         import torch
 
-        ref_roundtrip = lambda: ref.recover_from_ric(  # noqa: E731
-            torch.from_numpy(ref.process_file(joints[:, :22].copy(), 0.002)[0]).unsqueeze(0).float(), 22
-        )
-        ref_roundtrip()
-        ref_times, our_times = [], []
-        for _ in range(args.repeat):
-            # Interleaved, so that both see the same load.
-            ref_times.append(median_time(ref_roundtrip, 1))
-            our_times.append(median_time(roundtrip, 1))
-        t_ref, t_ours = float(np.median(ref_times)), float(np.median(our_times))
-        print(f"reference (HumanML3D process_file + recover_from_ric), torch threads={torch.get_num_threads()}")
-        print(f"  {'both directions, 1 sequence':<48s} {args.frames / t_ref:>12,.0f} frames/s  ({t_ref * 1e3:8.2f} ms)")
-        print(f"  speed-up of motionkit: {t_ref / t_ours:.1f}x")
+        torch.set_num_threads(1)
+        print("reference (HumanML3D process_file + recover_from_ric, torch 1 thread) vs motionkit, both "
+              f"directions, process CPU time, median of {args.repeat} interleaved runs")
+        for n_frames in [int(value) for value in args.lengths.split(",")]:
+            t_ref, t_ours = _versus_reference(ref, torch, _sequence(n_frames), args.repeat)
+            print(f"  {n_frames:5d} frames: reference {t_ref * 1e3:8.2f} ms, motionkit {t_ours * 1e3:6.2f} ms, "
+                  f"speed-up {t_ref / t_ours:5.1f}x")
 
+
+def _versus_reference(ref, torch, joints: np.ndarray, repeat: int):
+    """Median CPU seconds of the reference round trip and of motionkit's, interleaved."""
+    def reference():
+        features = ref.process_file(joints[:, :22].copy(), 0.002)[0]
+        ref.recover_from_ric(torch.from_numpy(features).unsqueeze(0).float(), 22)
+
+    def ours():
+        hml263_to_joints(joints_to_hml263(joints))
+
+    reference(), ours()
+    times = {reference: [], ours: []}
+    for _ in range(repeat):
+        for function, values in times.items():
+            start = time.process_time()
+            function()
+            values.append(time.process_time() - start)
+    return float(np.median(times[reference])), float(np.median(times[ours]))
 
 if __name__ == "__main__":
     main()
