@@ -67,8 +67,8 @@ def valid_frame_mask(xp, like, *, lengths=None, mask=None, n_frames: int):
         raise ParameterError("pass either lengths or mask, not both")
     if lengths is None and mask is None:
         return None
-    if len(like.shape) < 3:
-        raise ParameterError(f"lengths / mask need batched input (B, T, ...), got shape {tuple(like.shape)}")
+    if len(like.shape) != 3:
+        raise ParameterError(f"lengths / mask need a batch of shape (B, T, C), got shape {tuple(like.shape)}")
     batch = tuple(like.shape[:1])
     if lengths is not None:
         lengths_np = np.asarray(lengths.tolist() if hasattr(lengths, "tolist") else lengths)

@@ -171,3 +171,5 @@ def test_bad_tensors_are_clear_errors():
         normalize(torch.zeros(3, 263), torch.zeros(262), torch.ones(263))
     with pytest.raises(ParameterError, match="at least 2 frames"):
         foot_contacts(torch.zeros(1, 22, 3))
+    with pytest.raises(ParameterError, match=r"need a batch of shape \(B, T, C\)"):
+        hml263_to_joints(np.zeros((4, 263)), lengths=[4])

@@ -74,3 +74,20 @@ def test_hips_and_shoulders_without_a_facing_direction(walk):
         walk[30:, joint] = walk[30:, parent] + height * up
     with pytest.raises(ParameterError, match=r"give no facing direction on frame 30\b"):
         joints_to_hml263(walk, check_up_axis=False)
+
+
+def test_cli_writes_no_file_for_degenerate_joints(tmp_path, walk):
+    from click.testing import CliRunner
+
+    from motionkit_cli.main import cli
+
+    folder = tmp_path / "joints"
+    folder.mkdir()
+    np.save(folder / "good.npy", walk.astype(np.float32))
+    collapsed = walk.copy()
+    collapsed[50:, 21] = collapsed[50:, 19]
+    np.save(folder / "collapsed.npy", collapsed.astype(np.float32))
+    result = CliRunner().invoke(cli, ["features", "to-hml263", str(folder), str(tmp_path / "vecs"), "-j", "1"])
+    assert result.exit_code == 1
+    assert "collapsed.npy" in result.output and "right_wrist" in result.output and "frame 50" in result.output
+    assert sorted(p.name for p in (tmp_path / "vecs").glob("*.npy")) == ["good.npy"]
