@@ -69,4 +69,8 @@ def demo(workdir, sequences, seed, jobs) -> None:
         )
     click.echo(f"\noutput: {out}  (new_joint_vecs/, new_joints/, joints60/, texts/, audio_features/, "
                "Mean.npy, Std.npy, splits, index.csv, manifest.json)")
+    from .render_cmd import demo_media
+
+    video, report = demo_media(out, corpus / "music", base)
+    click.echo(f"watch: {video}\nreport: {report}")
     fail_on_errors(summary)

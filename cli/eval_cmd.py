@@ -114,14 +114,19 @@ def _dance(metrics, pred, gt, music, fps, protocol, input_kind, gt_split) -> dic
 @click.option(
     "--replications", type=int, default=1, show_default=True, help="Replications of the text-to-motion metrics."
 )
-@click.option("--format", "fmt", type=click.Choice(["table", "json", "csv"]), default="table", show_default=True)
-def eval_command(metrics, pred, gt, music, fps, protocol, input_kind, gt_split, embeddings, seed, replications, fmt):
+@click.option("--format", "fmt", type=click.Choice(["table", "json", "csv", "html"]), default="table", show_default=True,
+              help="html: a self-contained report with plots, written to --out.")
+@click.option("--out", type=click.Path(dir_okay=False), help="File for --format html.")
+def eval_command(metrics, pred, gt, music, fps, protocol, input_kind, gt_split, embeddings, seed, replications, fmt,
+                 out):
     """Score generated motion: AIST++ dance metrics or text-to-motion metrics.
 
     \b
     Dance (AIST++):  motionkit eval --pred out/ --gt aist_converted/ --music aist/music/
     Text-to-motion:  motionkit eval --embeddings embeddings.npz --metric t2m
     """
+    if fmt == "html" and out is None:
+        raise click.ClickException("--format html writes a file: give --out report.html")
     chosen = list(metrics)
     t2m_chosen = [m for m in chosen if m in T2M_CHOICES]
     dance_chosen = [m for m in chosen if m in DANCE_CHOICES]
@@ -136,6 +141,12 @@ def eval_command(metrics, pred, gt, music, fps, protocol, input_kind, gt_split, 
             if "all" in dance_chosen:
                 dance_chosen = ["all"]
             result = _dance(dance_chosen, pred, gt, music, fps, protocol, input_kind, gt_split)
+        if fmt == "html":
+            from motionkit.viz.html_report import write_html_report
+
+            write_html_report(out, result, pred_dir=pred, music_dir=music, fps=fps, protocol=protocol,
+                              input_kind=input_kind)
+            return click.echo(f"wrote {out}", err=True)
     except MotionkitError as error:
         raise click.ClickException(str(error)) from None
     click.echo(render(result, fmt))

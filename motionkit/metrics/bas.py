@@ -22,7 +22,7 @@ import numpy as np
 
 from ..exceptions import ParameterError
 
-__all__ = ["beat_align_score", "BAS_VARIANTS"]
+__all__ = ["beat_align_score", "beat_alignment_pairs", "BAS_VARIANTS"]
 
 BAS_VARIANTS = ("bailando", "fact")
 
@@ -40,14 +40,6 @@ def _beat_frames(beats, name: str) -> np.ndarray:
     if not np.all(np.isfinite(array)):
         raise ParameterError(f"{name} contains NaN or inf")
     return array
-
-
-def _nearest_distance(queries: np.ndarray, targets: np.ndarray) -> np.ndarray:
-    """Distance from every query to its nearest target (targets non-empty)."""
-    ordered = np.sort(targets)
-    right = np.clip(np.searchsorted(ordered, queries), 0, ordered.size - 1)
-    left = np.clip(right - 1, 0, ordered.size - 1)
-    return np.minimum(np.abs(queries - ordered[left]), np.abs(queries - ordered[right]))
 
 
 def beat_align_score(music_beats, motion_beats, *, sigma: float = 3, variant: str = "bailando") -> float:
@@ -101,5 +93,36 @@ def beat_align_score(music_beats, motion_beats, *, sigma: float = 3, variant: st
         return float("nan")
     if targets.size == 0:
         return 0.0
-    distance = _nearest_distance(queries, targets)
-    return float(np.mean(np.exp(-(distance**2) / (2.0 * sigma**2))))
+    return float(np.mean(_matched_scores(queries, targets, sigma)[2]))
+
+
+def _matched_scores(queries: np.ndarray, targets: np.ndarray, sigma: float):
+    ordered = np.sort(targets)
+    right = np.clip(np.searchsorted(ordered, queries), 0, ordered.size - 1)
+    left = np.clip(right - 1, 0, ordered.size - 1)
+    # Ties go to the earlier target, as np.minimum of the two distances would score them.
+    nearest = np.where(np.abs(queries - ordered[left]) <= np.abs(queries - ordered[right]), ordered[left], ordered[right])
+    return queries, nearest, np.exp(-((queries - nearest) ** 2) / (2.0 * sigma**2))
+
+
+def beat_alignment_pairs(music_beats, motion_beats, *, sigma: float = 3, variant: str = "bailando"):
+    """The matched beat pairs that :func:`beat_align_score` averages (for plots).
+
+    Parameters are those of :func:`beat_align_score`.
+
+    Returns
+    -------
+    queries, nearest, scores : np.ndarray, shape (N,)
+        Each averaged beat (music beats for ``"bailando"``, motion beats for
+        ``"fact"``), its nearest beat of the other set (frames) and its Gaussian
+        score ``exp(-d^2 / (2 sigma^2))``; ``beat_align_score`` is
+        ``scores.mean()``.  Empty arrays when either set is empty.
+    """
+    if variant not in BAS_VARIANTS:
+        raise ParameterError(f"variant must be one of {BAS_VARIANTS}, got {variant!r}")
+    music = _beat_frames(music_beats, "music_beats")
+    motion = _beat_frames(motion_beats, "motion_beats")
+    queries, targets = (music, motion) if variant == "bailando" else (motion, music)
+    if queries.size == 0 or targets.size == 0:
+        return np.zeros(0), np.zeros(0), np.zeros(0)
+    return _matched_scores(queries, targets, float(sigma))

@@ -1,0 +1,69 @@
+"""``motionkit plot features``: the 263 HumanML3D channels as one heat map, grouped by layout."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..exceptions import ParameterError
+from ..features.layout import HML263_DIM, HML263_LAYOUT
+
+__all__ = ["standardised_channels", "plot_features"]
+
+
+def standardised_channels(features, mean=None, std=None) -> np.ndarray:
+    """``(T, 263)`` features as z-scores: with the dataset's ``Mean.npy`` / ``Std.npy`` when
+    given (a broken conversion stands out against the corpus), else per channel over
+    the clip (a constant channel becomes 0)."""
+    features = np.asarray(features, dtype=np.float64)
+    if features.ndim != 2 or features.shape[1] != HML263_DIM:
+        raise ParameterError(f"features must have shape (T, {HML263_DIM}), got {features.shape}")
+    if (mean is None) != (std is None):
+        raise ParameterError("give both mean and std, or neither")
+    if mean is None:
+        mean, std = features.mean(axis=0), features.std(axis=0)
+    mean, std = np.asarray(mean, dtype=np.float64), np.asarray(std, dtype=np.float64)
+    if mean.shape != (HML263_DIM,) or std.shape != (HML263_DIM,):
+        raise ParameterError(f"mean and std must have shape ({HML263_DIM},), got {mean.shape} and {std.shape}")
+    with np.errstate(divide="ignore", invalid="ignore"):
+        z = np.where(std > 1e-8, (features - mean) / np.where(std > 1e-8, std, 1.0), 0.0)
+    return z
+
+
+def plot_features(features, *, mean=None, std=None, fps: float = 20.0, title: str = "", limit: float = 3.0):
+    """Heat map (channels down, time across) of :func:`standardised_channels`, clipped to
+    ``+-limit``; one band per :data:`motionkit.features.HML263_LAYOUT` group, labelled
+    on the left.  NaN / inf channels are drawn black.  Returns a Figure (Agg)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    z = standardised_channels(features, mean, std)
+    figure = Figure(figsize=(11.0, 6.5), dpi=100)
+    FigureCanvasAgg(figure)
+    ax = figure.add_axes([0.2, 0.09, 0.72, 0.83])
+    cmap = _colormap()
+    duration = z.shape[0] / float(fps)
+    image = ax.imshow(np.ma.masked_invalid(z.T), aspect="auto", cmap=cmap, vmin=-limit, vmax=limit,
+                      interpolation="nearest", extent=(0.0, duration, HML263_DIM, 0))
+    image.set_gid("channels")
+    label_at = -np.inf
+    for name, group in HML263_LAYOUT.items():
+        ax.axhline(group.start, color="black", lw=0.8)
+        # The three root groups span 4 channels: stack their labels instead of overprinting them.
+        label_at = max((group.start + group.stop) / 2, label_at + 7.0)
+        ax.text(-0.01, label_at, f"{name} [{group.start}:{group.stop}]",
+                transform=ax.get_yaxis_transform(), ha="right", va="center", fontsize=8)
+    ax.set_yticks([])
+    ax.set_xlabel("time (s)")
+    colour_ax = figure.add_axes([0.935, 0.09, 0.015, 0.83])
+    figure.colorbar(image, cax=colour_ax, label="z-score (clipped)")
+    reference = "dataset Mean/Std" if mean is not None else "per-channel over the clip"
+    figure.suptitle(f"{title + ' — ' if title else ''}263 channels, z-scored with {reference}", fontsize=10)
+    return figure
+
+
+def _colormap():
+    from matplotlib import colormaps
+
+    cmap = colormaps["RdBu_r"].copy()
+    cmap.set_bad("black")
+    return cmap

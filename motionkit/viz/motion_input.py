@@ -1,0 +1,146 @@
+"""What a picture draws: joints, foot contacts, a caption, optional overlay points.
+
+A file holds HumanML3D features ``(T, 263)`` or joints ``(T, 22|24, 3)`` /
+``(T, 66|72)`` (detected by shape, like ``motionkit eval --input auto``).  Foot
+contacts come from the 263 channels 259:263 when the file has them, otherwise
+they are computed from the joints with HumanML3D's rule
+(:func:`motionkit.features.foot_contacts`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Literal, Optional
+
+import numpy as np
+
+from ..exceptions import ParameterError
+from ..features.layout import FOOT_CONTACTS, HML263_DIM
+
+__all__ = ["MotionToDraw", "motion_from_array", "load_motion", "caption_of", "read_keypoints"]
+
+InputKind = Literal["auto", "hml263", "joints"]
+#: HumanML3D's contact threshold (m^2 per frame) is defined at 20 FPS.
+_CONTACT_THRESHOLD_20FPS = 0.002
+
+
+@dataclass(frozen=True)
+class MotionToDraw:
+    """One motion ready to draw.
+
+    Attributes
+    ----------
+    joints : np.ndarray, shape (T, J, 3)
+        Metres, y-up, SMPL order (J >= 22).
+    contacts : np.ndarray of bool, shape (T, 4)
+        Left ankle, left toe, right ankle, right toe in contact with the floor.
+    title : str
+        Caption drawn above the panel.
+    overlay : np.ndarray, shape (T, K, 3), optional
+        Extra points (e.g. triangulated keypoints, metres, y-up), NaN allowed.
+    """
+
+    joints: np.ndarray
+    contacts: np.ndarray
+    title: str = ""
+    overlay: Optional[np.ndarray] = None
+
+
+def _joints_of(array: np.ndarray, kind: str, source: str) -> tuple[np.ndarray, Optional[np.ndarray]]:
+    is_263 = array.ndim == 2 and array.shape[1] == HML263_DIM
+    is_joints = array.ndim == 3 and array.shape[1] in (22, 24) and array.shape[2] == 3
+    is_flat = array.ndim == 2 and array.shape[1] in (66, 72)
+    if kind not in ("auto", "hml263", "joints"):
+        raise ParameterError(f"input kind must be 'auto', 'hml263' or 'joints', got {kind!r}")
+    if is_263 and kind != "joints":
+        from ..features import hml263_to_joints
+
+        contacts = np.asarray(array[:, FOOT_CONTACTS]) > 0.5
+        return np.asarray(hml263_to_joints(array.astype(np.float32)), dtype=np.float64), contacts
+    if (is_joints or is_flat) and kind != "hml263":
+        return array.reshape(array.shape[0], -1, 3).astype(np.float64), None
+    raise ParameterError(
+        f"{source}: cannot draw shape {array.shape} as {kind}; expected HumanML3D features (T, 263), "
+        "joints (T, 22|24, 3) or flat joints (T, 66|72)"
+    )
+
+
+def computed_contacts(joints: np.ndarray, fps: float) -> np.ndarray:
+    """HumanML3D foot contacts ``(T, 4)`` of joints at ``fps`` (last frame repeats the one before)."""
+    from ..features import foot_contacts
+
+    threshold = _CONTACT_THRESHOLD_20FPS * (20.0 / fps) ** 2  # same speed limit at any rate
+    contacts = foot_contacts(joints, threshold=threshold) > 0.5
+    return np.concatenate([contacts, contacts[-1:]], axis=0)
+
+
+def motion_from_array(
+    array, *, fps: float = 20.0, kind: InputKind = "auto", title: str = "", overlay=None, source: str = "array"
+) -> MotionToDraw:
+    """A :class:`MotionToDraw` from features or joints (see the module docstring)."""
+    array = np.asarray(array)
+    if not (np.issubdtype(array.dtype, np.floating) or np.issubdtype(array.dtype, np.integer)):
+        raise ParameterError(f"{source}: expected a numeric array, got dtype {array.dtype}")
+    joints, contacts = _joints_of(array, kind, source)
+    if joints.shape[0] < 2:
+        raise ParameterError(f"{source}: a motion to draw needs at least 2 frames, got {joints.shape[0]}")
+    if not np.all(np.isfinite(joints)):
+        raise ParameterError(f"{source}: contains NaN or inf joint positions")
+    if contacts is None:
+        contacts = computed_contacts(joints, fps)
+    if overlay is not None:
+        overlay = np.asarray(overlay, dtype=np.float64)
+        if overlay.ndim != 3 or overlay.shape[2] != 3:
+            raise ParameterError(f"overlay points must have shape (T, K, 3), got {overlay.shape}")
+    return MotionToDraw(joints=joints, contacts=contacts, title=title, overlay=overlay)
+
+
+def caption_of(texts_dir: Path, clip_id: str) -> str:
+    """First caption of ``texts_dir/{clip_id}.txt`` (HumanML3D ``caption#tokens#start#end`` lines), or ''."""
+    path = Path(texts_dir) / f"{clip_id}.txt"
+    if not path.is_file() or path.is_symlink():
+        return ""
+    for line in path.read_text(encoding="utf-8", errors="replace").splitlines():
+        caption = line.split("#", 1)[0].strip()
+        if caption:
+            return caption
+    return ""
+
+
+def load_motion(path, *, fps: float = 20.0, kind: InputKind = "auto", title: Optional[str] = None) -> MotionToDraw:
+    """Read one ``.npy`` motion; a file inside a converted folder's ``new_joint_vecs/`` or
+    ``new_joints/`` gets its caption from the sibling ``texts/`` folder."""
+    from ..io import load_npy
+
+    path = Path(path)
+    if not path.is_file():
+        raise ParameterError(f"motion file not found: {path}")
+    try:
+        array = load_npy(path)
+    except (OSError, ValueError) as error:
+        raise ParameterError(f"{path}: not a readable .npy array ({error})") from None
+    if title is None:
+        title = caption_of(path.parent.parent / "texts", path.name.split(".", 1)[0]) or path.stem
+    return motion_from_array(array, fps=fps, kind=kind, title=title, source=str(path))
+
+
+def read_keypoints(path, *, scale: float = 1.0) -> np.ndarray:
+    """Overlay points ``(T, K, 3)`` times ``scale``: an ``.npy``, or an AIST++
+    ``keypoints3d/*.pkl`` (COCO-17 in centimetres; ``keypoints3d_optim``, else ``keypoints3d``).
+
+    AIST++ world units are ``smpl_scaling * SMPL + smpl_trans`` (cm); the converter's
+    joints are ``SMPL + smpl_trans / smpl_scaling``, so ``scale = 1 / smpl_scaling``
+    puts the keypoints on the converted skeleton (``0.01``: plain metres)."""
+    path = Path(path)
+    if path.suffix == ".pkl":
+        from ..body.safe_pickle import safe_load_pickle
+
+        data = safe_load_pickle(path.read_bytes())
+        if not isinstance(data, dict) or not ({"keypoints3d_optim", "keypoints3d"} & set(data)):
+            raise ParameterError(f"{path}: expected an AIST++ keypoints3d pickle (keys keypoints3d[_optim])")
+        points = data.get("keypoints3d_optim", data.get("keypoints3d"))
+        return np.asarray(points, dtype=np.float64) * scale
+    from ..io import load_npy
+
+    return np.asarray(load_npy(path), dtype=np.float64) * scale

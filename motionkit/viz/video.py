@@ -1,0 +1,140 @@
+"""Frames to files through the ffmpeg that ships in the ``imageio-ffmpeg`` wheel.
+
+Frames are piped as raw RGBA (``canvas.buffer_rgba()``, no copy, no PNG
+round-trip).  Every output is written to a temporary file beside the target and
+renamed into place, so a reader never sees half a video; a symlink target is
+refused.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import subprocess
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from ..exceptions import MissingDependencyError, ParameterError
+
+__all__ = ["ffmpeg_exe", "atomic_output", "frame_writer", "mux_audio", "decode_audio", "audio_duration"]
+
+AUDIO_RATE = 44100
+
+
+def ffmpeg_exe() -> str:
+    """Path of imageio-ffmpeg's bundled ffmpeg."""
+    try:
+        import imageio_ffmpeg
+    except ImportError:  # pragma: no cover - a core dependency
+        raise MissingDependencyError("video output needs imageio-ffmpeg: pip install imageio-ffmpeg") from None
+    return imageio_ffmpeg.get_ffmpeg_exe()
+
+
+@contextlib.contextmanager
+def atomic_output(path):
+    """Yield a temporary path with ``path``'s suffix in its folder; rename it to ``path`` on success."""
+    path = Path(path)
+    if path.is_symlink():
+        raise ParameterError(f"{path} is a symbolic link; refusing to write through it")
+    if path.exists() and not path.is_file():
+        raise ParameterError(f"{path} exists and is not a regular file")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=path.parent)
+    os.close(fd)
+    try:
+        yield Path(tmp)
+        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp's 0600 would hide a report from its readers
+        os.replace(tmp, path)
+    finally:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+
+
+def _umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+def frame_writer(path: Path, size: tuple[int, int], fps: float):
+    """A primed imageio-ffmpeg generator taking RGBA frames: H.264 for ``.mp4``, a
+    palette-optimised GIF for ``.gif``.  ``send`` frames, then ``close``."""
+    import imageio_ffmpeg
+
+    common = dict(pix_fmt_in="rgba", fps=fps, macro_block_size=16, ffmpeg_log_level="error")
+    if path.suffix.lower() == ".gif":
+        palette = "split[a][b];[a]palettegen=stats_mode=diff[p];[b][p]paletteuse=dither=bayer"
+        writer = imageio_ffmpeg.write_frames(
+            str(path), size, codec="gif", pix_fmt_out="pal8", output_params=["-vf", palette, "-f", "gif"], **common
+        )
+    else:
+        writer = imageio_ffmpeg.write_frames(
+            str(path), size, codec="libx264", pix_fmt_out="yuv420p", quality=None, bitrate=None,
+            output_params=["-crf", "20", "-preset", "veryfast", "-movflags", "+faststart"], **common,
+        )
+    writer.send(None)
+    return writer
+
+
+def _run(args: list, what: str) -> bytes:
+    result = subprocess.run([ffmpeg_exe(), "-nostdin", "-hide_banner", *args], capture_output=True)
+    if result.returncode != 0:
+        message = result.stderr.decode("utf-8", "replace").strip().splitlines()
+        raise ParameterError(f"{what}: ffmpeg failed ({message[-1] if message else 'no message'})")
+    return result.stdout
+
+
+def decode_audio(path, *, rate: int = AUDIO_RATE) -> np.ndarray:
+    """Any audio file ffmpeg reads, as float32 mono samples at ``rate`` Hz."""
+    path = Path(path)
+    if not path.is_file():
+        raise ParameterError(f"music file not found: {path}")
+    raw = _run(["-i", str(path), "-vn", "-f", "f32le", "-ac", "1", "-ar", str(rate), "-"], f"{path}")
+    return np.frombuffer(raw, dtype=np.float32)
+
+
+def audio_duration(path) -> float:
+    """Seconds of the (first) audio stream of a media file, decoded by ffmpeg."""
+    return decode_audio(path).shape[0] / AUDIO_RATE
+
+
+def _write_wav(path: Path, samples: np.ndarray, rate: int) -> None:
+    from scipy.io import wavfile
+
+    wavfile.write(str(path), rate, np.clip(samples, -1.0, 1.0).astype(np.float32))
+
+
+def tick_track(length: int, tick_seconds, *, rate: int = AUDIO_RATE) -> np.ndarray:
+    """Short 1.5-kHz clicks (30 ms, exponential decay) at ``tick_seconds``, ``length`` samples."""
+    click_length = int(0.03 * rate)
+    t = np.arange(click_length) / rate
+    click = 0.6 * np.sin(2 * np.pi * 1500.0 * t) * np.exp(-t / 0.008)
+    track = np.zeros(length + click_length, dtype=np.float64)
+    starts = np.round(np.asarray(tick_seconds, dtype=np.float64) * rate).astype(np.int64)
+    starts = starts[(starts >= 0) & (starts < length)]
+    np.add.at(track, starts[:, None] + np.arange(click_length)[None, :], click[None, :])
+    return track[:length]
+
+
+def mux_audio(video: Path, music, out: Path, *, duration: float, offset: float = 0.0, ticks=None) -> None:
+    """Mux ``music`` into ``video`` (stream copy of the picture) as AAC, written to ``out``.
+
+    ``offset`` (seconds): the music time shown on the first frame; positive skips
+    the start of the music, negative delays it.  The audio is cut at the
+    video's ``duration``.  ``ticks``: seconds (video time) of clicks mixed in.
+    """
+    samples = decode_audio(music)
+    start = int(round(offset * AUDIO_RATE))
+    samples = samples[start:] if start >= 0 else np.concatenate([np.zeros(-start, np.float32), samples])
+    samples = samples[: int(round(duration * AUDIO_RATE))].astype(np.float64)
+    if samples.size == 0:
+        raise ParameterError(f"{music}: no audio left after an offset of {offset} s")
+    if ticks is not None and len(ticks):
+        samples = 0.7 * samples + tick_track(samples.shape[0], ticks)
+    with tempfile.TemporaryDirectory(prefix="motionkit-audio-") as folder:
+        wav = Path(folder) / "audio.wav"
+        _write_wav(wav, samples, AUDIO_RATE)
+        _run(["-y", "-i", str(video), "-i", str(wav), "-map", "0:v:0", "-map", "1:a:0", "-c:v", "copy",
+              "-c:a", "aac", "-b:a", "160k", "-f", "mp4", str(out)], f"muxing {music}")
