@@ -64,6 +64,4 @@ def plot_features(features, *, mean=None, std=None, fps: float = 20.0, title: st
 def _colormap():
     from matplotlib import colormaps
 
-    cmap = colormaps["RdBu_r"].copy()
-    cmap.set_bad("black")
-    return cmap
+    return colormaps["RdBu_r"].with_extremes(bad="black")

@@ -31,7 +31,8 @@ th{background:#eef}table.sortable th{cursor:pointer}table.sortable th:after{cont
 td:first-child,th:first-child{text-align:left}img{max-width:100%;border:1px solid #ddd;margin:4px 0}
 .seq{margin-bottom:18px}.small{color:#666;font-size:12px}
 """
-# Click a header to sort by that column (numbers numerically, "nan" last); click again to reverse.
+# Click a header to sort by that column (numbers before text); click again to reverse.
+# report.html#sort=bas opens it sorted by that column (and lets a headless browser test the sorter).
 _SORTER = """
 document.querySelectorAll('table.sortable').forEach(function(t){
  t.querySelectorAll('th').forEach(function(th,i){th.addEventListener('click',function(){
@@ -39,6 +40,9 @@ document.querySelectorAll('table.sortable').forEach(function(t){
   var key=function(r){var s=r.cells[i].textContent.trim(),n=parseFloat(s);return isNaN(n)?s:n;};
   rows.sort(function(a,b){var x=key(a),y=key(b);if(typeof x!==typeof y){return typeof x==='number'?-1:1;}
    return (x<y?-1:x>y?1:0)*(asc?1:-1);});rows.forEach(function(r){body.appendChild(r);});});});});
+var wanted=location.hash.match(/sort=([^&]+)/);
+if(wanted){document.querySelectorAll('table.sortable th').forEach(function(th){
+ if(th.textContent.trim()===decodeURIComponent(wanted[1])){th.click();}});}
 """
 
 
