@@ -53,7 +53,8 @@ def test_render_grid_filmstrip_and_refusals(converted, tmp_path, humanml3d_dir):
     assert invoke("render", features, "-o", strip, "--frames", "4", "--size", "256").exit_code == 0
     from matplotlib.image import imread
 
-    assert imread(strip).shape[:2] == (128, 4 * 128)
+    height, width = imread(strip).shape[:2]
+    assert width == 4 * 128 and 32 < height <= 128  # blank rows above the figure are cropped
     assert "also an input" in invoke("render", features, "-o", features, "--overwrite").output
     assert "name the clips" in invoke("render", converted, "-o", tmp_path / "x.mp4").output
     assert "--ticks are mixed" in invoke("render", features, "-o", tmp_path / "y.mp4", "--ticks").output

@@ -165,9 +165,9 @@ def plot_beats(alignment: BeatAlignment, *, title: str = "", width: float = 11.0
     bottom.set_xlabel("time (s, 60 FPS frames / 60)")
     direction = "music → nearest motion beat" if a.variant == "bailando" else "motion → nearest music beat"
     head = f"{title} — " if title else ""
-    figure.suptitle(f"{head}BAS {a.bas:.4f}   ({a.protocol} protocol, {a.variant} BAS: {direction}, σ = 3 frames)",
+    figure.suptitle(f"{head}BAS {a.bas:.4f}\n{a.protocol} protocol, {a.variant} BAS: {direction}, σ = 3 frames",
                     fontsize=10)
-    figure.subplots_adjust(left=0.07, right=0.99, top=0.9, bottom=0.12, hspace=0.08)
+    figure.subplots_adjust(left=0.08, right=0.99, top=0.86, bottom=0.12, hspace=0.08)
     return figure
 
 

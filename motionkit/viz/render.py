@@ -95,13 +95,21 @@ def filmstrip_frames(frames: int, count: int) -> np.ndarray:
     return np.unique(np.linspace(0, frames - 1, max(1, min(count, frames))).round().astype(np.int64))
 
 
+def _crop_blank_rows(image: np.ndarray, margin: int = 6) -> np.ndarray:
+    """Drop the white rows above and below the drawing (the air over a 3-D box), keeping a margin."""
+    used = np.flatnonzero((image[..., :3] < 250).any(axis=(1, 2)))
+    if used.size == 0:
+        return image
+    return image[max(0, used[0] - margin) : used[-1] + 1 + margin]
+
+
 def render_filmstrip(
     motion, path=None, *, count: int = 6, fps: float = 20.0, view: View = "iso", panel_pixels: int = 240
 ):
     """A row of ``count`` key frames of one motion (a paper figure; the HTML thumbnails).
 
     Every key frame is drawn in the same scene with the same camera and limits,
-    its time in the counter.  Returns the written ``.png`` path, or the
+    its time in the counter; blank rows above and below are cropped.  Returns the written ``.png`` path, or the
     ``(H, W, 4)`` uint8 RGBA image when ``path`` is None.
     """
     if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 1:
@@ -109,7 +117,7 @@ def render_filmstrip(
     scene = build_scene([motion], fps=fps, view=view, panel_pixels=panel_pixels)
     scene.panels[0].title.set_text("")
     images = [np.asarray(scene.rgba(int(f))).copy() for f in filmstrip_frames(scene.frames, count)]
-    strip = np.concatenate(images, axis=1)
+    strip = _crop_blank_rows(np.concatenate(images, axis=1))
     if path is None:
         return strip
     path = Path(path)
