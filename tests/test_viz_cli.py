@@ -42,6 +42,33 @@ def test_render_a_converted_clip_with_its_caption(converted, tmp_path):
     assert again.exit_code == 1 and "pass --overwrite" in again.output
 
 
+def test_caption_from_texts_is_the_panel_title(converted):
+    from motionkit.viz import draw_frame, load_motion
+
+    motion = load_motion(converted / "new_joint_vecs" / "012314.npy")
+    assert motion.title == "a person walks forward and turns"
+    assert draw_frame([motion]).panels[0].title.get_text() == motion.title
+
+
+def test_render_ticks_at_the_kinematic_beats(converted, tmp_path):
+    from scipy.io import wavfile
+
+    from motionkit.features import kinematic_beats, resample
+    from motionkit.viz import load_motion
+    from motionkit.viz.video import AUDIO_RATE, decode_audio
+
+    wavfile.write(str(tmp_path / "quiet.wav"), 22050, np.zeros(22050 * 2, np.float32))
+    out = tmp_path / "ticks.mp4"
+    features = converted / "new_joint_vecs" / "012314.npy"
+    result = invoke("render", features, "-o", out, "--size", "128", "--music", tmp_path / "quiet.wav", "--ticks")
+    assert result.exit_code == 0, result.output
+    loud = np.flatnonzero(np.abs(decode_audio(out)) > 0.2) / AUDIO_RATE
+    onsets = loud[np.concatenate([[True], np.diff(loud) > 0.1])]
+    beats = kinematic_beats(resample(load_motion(features).joints, 20, 60), variant="bailando") / 60
+    assert beats[beats < 1.5].size >= 1
+    np.testing.assert_allclose(onsets, beats[beats < 1.5], atol=0.01)
+
+
 def test_render_grid_filmstrip_and_refusals(converted, tmp_path, humanml3d_dir):
     features = converted / "new_joint_vecs" / "012314.npy"
     joints = tmp_path / "gt.npy"
@@ -100,3 +127,13 @@ def test_demo_ends_with_a_video_and_a_report(tmp_path):
 
     assert audio_duration(video) == pytest.approx(6.0, abs=0.03)
     assert report.read_text().count('class="filmstrip"') == 2  # 3 dances, one on the ignore list
+
+
+def test_the_cli_and_the_package_import_without_matplotlib():
+    import subprocess
+    import sys
+
+    code = ("import sys, motionkit, motionkit_cli.main; "
+            "print(sorted({m.split('.')[0] for m in sys.modules} & {'matplotlib', 'imageio_ffmpeg', 'librosa'}))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"

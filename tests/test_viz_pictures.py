@@ -105,7 +105,7 @@ def click_wav(path, seconds: float, click_at: float, rate: int = 22050) -> None:
 
 @pytest.mark.parametrize(
     "music_seconds, offset, expected_seconds, click_at",
-    [(1.2, 0.0, 1.2, 0.5), (4.0, 0.0, 2.0, 0.5), (4.0, 1.5, 2.0, 1.5 + 0.5)],
+    [(1.2, 0.0, 1.2, 0.5), (4.0, 0.0, 2.0, 0.5), (4.0, 1.5, 2.0, 1.5 + 0.5), (1.0, -0.5, 1.5, 0.2)],
 )
 def test_muxed_audio_has_the_music_length_and_offset(tmp_path, music_seconds, offset, expected_seconds, click_at):
     from motionkit.viz.video import AUDIO_RATE, decode_audio
