@@ -64,8 +64,8 @@ def motion_ticks(motion, fps: float) -> list[float]:
               help="Camera, relative to the first motion's facing on frame 0.")
 @click.option("--grid", "columns", type=click.IntRange(min=1), default=None,
               help="Panels per row when several motions are drawn side by side (default: one row, at most 4).")
-@click.option("--size", "panel_pixels", type=click.IntRange(64, 2048), default=480, show_default=True,
-              help="Pixels per square panel (multiple of 16).")
+@click.option("--size", "panel_pixels", type=click.IntRange(64, 2048), default=None,
+              help="Pixels per square panel, a multiple of 16 (default: 480 for videos, 240 per filmstrip frame).")
 @click.option("--music", type=click.Path(dir_okay=False), help="Audio muxed into the .mp4 (any format ffmpeg reads).")
 @click.option("--music-offset", type=float, default=0.0, show_default=True,
               help="Music time (s) at the first frame; negative delays the music.")
@@ -73,8 +73,10 @@ def motion_ticks(motion, fps: float) -> list[float]:
 @click.option("--overlay", type=click.Path(dir_okay=False),
               help="Points drawn over the first motion: .npy (T, K, 3) metres or AIST++ keypoints3d .pkl (cm).")
 @click.option("--overlay-scale", type=float, default=1.0, show_default=True,
-              help="Factor on the overlay points (0.01: cm to m; 1/smpl_scaling for AIST++ keypoints on converted joints).")
-@click.option("--title", "titles", multiple=True, help="Panel title (repeatable; default: caption from texts/ or file name).")
+              help="Factor on the overlay points (0.01: cm to m; 1/smpl_scaling puts AIST++ keypoints on "
+                   "converted joints).")
+@click.option("--title", "titles", multiple=True,
+              help="Panel title (repeatable; default: caption from texts/ or file name).")
 @click.option("--frames", "strip_frames", type=click.IntRange(1, 32), default=6, show_default=True,
               help="Key frames of a .png filmstrip.")
 @click.option("--overwrite", is_flag=True, help="Replace OUT if it exists.")
@@ -101,18 +103,18 @@ def render(inputs, out, ids, fps, input_kind, view, columns, panel_pixels, music
     if path.suffix.lower() == ".png":
         if len(motions) > 1 or music:
             raise click.ClickException("a .png filmstrip shows one motion and no music")
-        render_filmstrip(motions[0], path, count=strip_frames, fps=fps, view=view, panel_pixels=panel_pixels // 2)
+        render_filmstrip(motions[0], path, count=strip_frames, fps=fps, view=view, panel_pixels=panel_pixels or 240)
     else:
         tick_seconds = motion_ticks(motions[0], fps) if ticks and music else None
         if ticks and not music:
             raise click.ClickException("--ticks are mixed into the music: give --music too")
-        render_motion(motions, path, fps=fps, view=view, columns=columns, panel_pixels=panel_pixels, music=music,
-                      music_offset=music_offset, ticks=tick_seconds)
+        render_motion(motions, path, fps=fps, view=view, columns=columns, panel_pixels=panel_pixels or 480,
+                      music=music, music_offset=music_offset, ticks=tick_seconds)
     click.echo(f"wrote {path}", err=True)
 
 
 def demo_media(out_dir: Path, music_dir: Path, dest_dir: Path, *, seconds: float = 6.0,
-               max_sequences: int = 4) -> tuple[Path, Path]:
+               max_sequences: int = 2) -> tuple[Path, Path]:
     """What ``motionkit demo`` ends with: ``DEST/demo.mp4`` (the first converted dance, its
     first ``seconds``, with its music) and ``DEST/report.html`` (``eval --format html`` of the
     converted dances of ``out_dir`` against themselves and the music)."""
@@ -130,5 +132,6 @@ def demo_media(out_dir: Path, music_dir: Path, dest_dir: Path, *, seconds: float
     video = render_motion(motion, dest_dir / "demo.mp4", music=find_music(music_dir, first.stem), view="iso")
     result = evaluate_dance(features_dir, gt_dir=out_dir, music_dir=music_dir)
     report = write_html_report(dest_dir / "report.html", result, pred_dir=features_dir, music_dir=music_dir,
-                               max_sequences=max_sequences, title="motionkit demo: converted dances scored as predictions")
+                               max_sequences=max_sequences,
+                               title="motionkit demo: converted dances scored as predictions")
     return video, report

@@ -77,7 +77,7 @@ def test_render_grid_filmstrip_and_refusals(converted, tmp_path, humanml3d_dir):
     assert invoke("render", features, joints, "-o", grid, "--size", "128").exit_code == 0
     assert probe(grid)[0] == 40  # the longer motion sets the clock
     strip = tmp_path / "strip.png"
-    assert invoke("render", features, "-o", strip, "--frames", "4", "--size", "256").exit_code == 0
+    assert invoke("render", features, "-o", strip, "--frames", "4", "--size", "128").exit_code == 0
     from matplotlib.image import imread
 
     height, width = imread(strip).shape[:2]
@@ -126,7 +126,8 @@ def test_demo_ends_with_a_video_and_a_report(tmp_path):
     from motionkit.viz.video import audio_duration
 
     assert audio_duration(video) == pytest.approx(6.0, abs=0.03)
-    assert report.read_text().count('class="filmstrip"') == 2  # 3 dances, one on the ignore list
+    text = report.read_text()
+    assert text.count('class="filmstrip"') == 2 and text.count('class="beats"') == 2  # plots of the first two
 
 
 def test_the_cli_and_the_package_import_without_matplotlib():

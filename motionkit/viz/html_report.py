@@ -144,7 +144,8 @@ def html_report(
                               columns=["setting", "value"])
     body += ["<h2>Provenance</h2>", _table(provenance, sortable=False, table_id="provenance")]
     return (f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8"><title>{html.escape(title)}</title>'
-            f"<style>{_STYLE}</style></head><body>\n" + "\n".join(body) + f"\n<script>{_SORTER}</script></body></html>\n")
+            f"<style>{_STYLE}</style></head><body>\n" + "\n".join(body)
+            + f"\n<script>{_SORTER}</script></body></html>\n")
 
 
 def write_html_report(path, result: dict, **options) -> Path:

@@ -158,7 +158,8 @@ def _make_panel(ax, motion, low, high, floor, elev, azim, font: float) -> Panel:
     root = to_axes(motion.joints[:, 0])
     root[:, 2] = floor
     traj = ax.plot([], [], [], color=TRAJECTORY_COLOUR, lw=1.5)[0]
-    chains = [ax.plot([], [], [], color=c, lw=w, solid_capstyle="round")[0] for c, w in zip(CHAIN_COLOURS, CHAIN_WIDTHS)]
+    chains = [ax.plot([], [], [], color=c, lw=w, solid_capstyle="round")[0]
+              for c, w in zip(CHAIN_COLOURS, CHAIN_WIDTHS)]
     contacts = ax.plot([], [], [], ls="none", marker="o", ms=9, mfc=CONTACT_COLOUR, mec="#805000")[0]
     overlay = None
     if motion.overlay is not None:
