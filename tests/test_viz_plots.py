@@ -123,3 +123,32 @@ def test_aistpp_keypoints_sit_on_the_converted_skeleton(aistpp_dir):
         keypoints = read_keypoints(aistpp_dir / "keypoints3d" / f"{clip}.pkl", scale=scale)
         gaps[scale] = np.median(np.linalg.norm(keypoints[:, [11, 12, 15, 16]] - joints[:, [1, 2, 7, 8]], axis=-1))
     assert gaps[1 / scaling] < 0.06 < 0.1 < gaps[0.01]
+
+
+@pytest.mark.slow  # librosa's first beat tracking (numba compilation) takes ~10 s
+@pytest.mark.parametrize("protocol", ["bailando", "fact"])
+def test_beat_plot_of_a_wav_scores_what_eval_scores(tmp_path, aistpp_dir, protocol):
+    """Music beats from a .wav (the protocol's librosa recipe, FACT's tempo prior from the name)."""
+    from scipy.io import wavfile
+
+    from motionkit.evaluation.dance import evaluate_dance
+    from motionkit.viz.beats_plot import beats_of_music_file, find_music
+
+    clip = "gBR_sBM_cAll_d04_mBR2_ch08"
+    joints = dance_60fps(aistpp_dir)[:480, :22].astype(np.float32)
+    rate = 22050
+    audio = np.zeros(8 * rate, np.float32)
+    for start in np.arange(0.3, 7.9, 0.6):  # 100 BPM clicks: the tempo of mBR2
+        i = int(start * rate)
+        audio[i : i + 400] = 0.8 * np.sin(np.arange(400) * 0.3)
+    (tmp_path / "music").mkdir()
+    (tmp_path / "pred").mkdir()
+    wavfile.write(str(tmp_path / "music" / "mBR2.wav"), rate, audio)
+    np.save(tmp_path / "pred" / f"{clip}.npy", joints)
+    result = evaluate_dance(tmp_path / "pred", music_dir=tmp_path / "music", metrics=["bas"], fps=60,
+                            protocol=protocol)
+    music = find_music(tmp_path / "music", clip)
+    assert music.name == "mBR2.wav"
+    alignment = beat_alignment(joints, beats_of_music_file(music, protocol=protocol, clip_id=clip), protocol=protocol)
+    assert alignment.music_beats.size > 5
+    assert alignment.bas == pytest.approx(result["per_sequence"][0]["bas"], abs=1e-12)
