@@ -73,9 +73,18 @@ def test_real_humanml3d_pose_is_upright_and_not_mirrored(humanml3d_dir):
 
 
 def probe(path):
+    """(frames, seconds) of a video: frames decoded by imageio-ffmpeg, seconds from the container
+    header (imageio-ffmpeg < 0.5 reports the last frame's start time instead)."""
+    import re
+    import subprocess
+
     import imageio_ffmpeg
 
-    return imageio_ffmpeg.count_frames_and_secs(str(path))
+    frames = imageio_ffmpeg.count_frames_and_secs(str(path))[0]
+    header = subprocess.run([imageio_ffmpeg.get_ffmpeg_exe(), "-hide_banner", "-i", str(path)],
+                            capture_output=True, text=True).stderr
+    h, m, s = re.search(r"Duration: (\d+):(\d+):([\d.]+)", header).groups()
+    return frames, 3600 * int(h) + 60 * int(m) + float(s)
 
 
 @pytest.mark.parametrize("suffix", [".mp4", ".gif"])

@@ -101,7 +101,8 @@ def _matched_scores(queries: np.ndarray, targets: np.ndarray, sigma: float):
     right = np.clip(np.searchsorted(ordered, queries), 0, ordered.size - 1)
     left = np.clip(right - 1, 0, ordered.size - 1)
     # Ties go to the earlier target, as np.minimum of the two distances would score them.
-    nearest = np.where(np.abs(queries - ordered[left]) <= np.abs(queries - ordered[right]), ordered[left], ordered[right])
+    left_is_nearer = np.abs(queries - ordered[left]) <= np.abs(queries - ordered[right])
+    nearest = np.where(left_is_nearer, ordered[left], ordered[right])
     return queries, nearest, np.exp(-((queries - nearest) ** 2) / (2.0 * sigma**2))
 
 
