@@ -63,16 +63,20 @@ def _table(frame, *, sortable: bool, table_id: str) -> str:
                          float_format=lambda v: f"{v:.4f}")
 
 
-def _provenance(info: dict) -> dict:
-    import librosa
-    import matplotlib
-    import scipy
+def _version(distribution: str) -> str:
+    from importlib import metadata
 
+    try:
+        return metadata.version(distribution)
+    except metadata.PackageNotFoundError:
+        return "not installed"
+
+
+def _provenance(info: dict) -> dict:
     block = {str(k): v for k, v in (info or {}).items()}
     block["motionkit"] = __version__
-    block["numpy / scipy / librosa / matplotlib"] = (
-        f"{np.__version__} / {scipy.__version__} / {librosa.__version__} / {matplotlib.__version__}"
-    )
+    names = ("numpy", "scipy", "librosa", "matplotlib")
+    block[" / ".join(names)] = " / ".join(_version(name) for name in names)
     block["generated (UTC)"] = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M:%S")
     return block
 
