@@ -23,7 +23,8 @@ def cli() -> None:
 def _register() -> None:
     # Imported here so that ``motionkit --help`` lists every command while each
     # module stays independent of the others.
-    from . import convert_cmd, demo_cmd, eval_cmd, features_cmd, humanml3d_cmd, mirror_cmd
+    from . import (convert_cmd, demo_cmd, eval_cmd, features_cmd, humanml3d_cmd, mirror_cmd,
+                   plot_cmd, render_cmd)
 
     features_cmd.features.add_command(mirror_cmd.mirror)
     convert_cmd.convert.add_command(humanml3d_cmd.convert_humanml3d)
@@ -31,6 +32,8 @@ def _register() -> None:
     cli.add_command(convert_cmd.convert)
     cli.add_command(eval_cmd.eval_command)
     cli.add_command(demo_cmd.demo)
+    cli.add_command(render_cmd.render)
+    cli.add_command(plot_cmd.plot)
 
 
 _register()
