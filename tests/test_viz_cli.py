@@ -108,7 +108,7 @@ def test_plot_beats_and_features_commands(converted, tmp_path, humanml3d_dir):
     assert result.exit_code == 0, result.output
     missing = invoke("plot", "beats", features, "--music", tmp_path, "-o", tmp_path / "b2.png")
     # A library error: the console entry point prints it as one line (motionkit_cli.entry).
-    assert missing.exit_code == 1 and "no music for '012314'" in str(missing.exception)
+    assert missing.exit_code == 1 and "no music for '012314'" in missing.output
 
 
 def test_eval_html_needs_out_and_writes_a_report(converted, tmp_path):
