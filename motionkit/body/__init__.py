@@ -2,11 +2,13 @@
 
 - :func:`forward_kinematics`, :func:`smpl_joints`, :func:`smplx_body_joints`
 - :data:`SMPL_MALE_REST_JOINTS` (24, 3): SMPL MALE at zero shape (AIST++'s fitting model)
+- :func:`lbs_vertices`, :func:`load_skinning_model`: linear blend skinning (mesh vertices)
 - :func:`load_body_model`: official ``.pkl`` / ``.npz`` files without chumpy
 - :func:`safe_load_pickle`: the restricted unpickler (never executes code)
 """
 
 from .kinematics import forward_kinematics, smpl_joints, smplx_body_joints
+from .lbs import SkinningModel, lbs_vertices, load_skinning_model
 from .model_files import BodyModel, load_body_model
 from .rest import SMPL_MALE_REST_JOINTS, SMPL_MALE_REST_OFFSETS, SMPL_MALE_REST_PELVIS, SMPL_PARENTS_24
 from .safe_pickle import Placeholder, UnsafePickleError, safe_load_pickle, to_array
@@ -17,6 +19,9 @@ __all__ = [
     "smplx_body_joints",
     "BodyModel",
     "load_body_model",
+    "SkinningModel",
+    "lbs_vertices",
+    "load_skinning_model",
     "SMPL_MALE_REST_JOINTS",
     "SMPL_MALE_REST_OFFSETS",
     "SMPL_MALE_REST_PELVIS",

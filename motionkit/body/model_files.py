@@ -100,15 +100,15 @@ def _file_sha256(path: Path) -> str:
     return digest.hexdigest()
 
 
-def _read_npz(path: Path) -> dict:
-    """Arrays of an ``.npz``; object members are read with the restricted unpickler."""
+def _read_npz(path: Path, keys=_REQUIRED_KEYS) -> dict:
+    """Arrays ``keys`` of an ``.npz``; object members are read with the restricted unpickler."""
     from numpy.lib import format as npy_format
 
     arrays = {}
     with np.load(path, allow_pickle=False) as archive:
         names = list(archive.files)
         for name in names:
-            if name not in _REQUIRED_KEYS:
+            if name not in keys:
                 continue
             try:
                 arrays[name] = archive[name]
