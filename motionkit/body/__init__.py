@@ -2,11 +2,13 @@
 
 - :func:`forward_kinematics`, :func:`smpl_joints`, :func:`smplx_body_joints`
 - :data:`SMPL_MALE_REST_JOINTS` (24, 3): SMPL MALE at zero shape (AIST++'s fitting model)
+- :func:`fit_smpl`: SMPL parameters of a joint motion (least squares, warm start from the 263 IK)
 - :func:`lbs_vertices`, :func:`load_skinning_model`: linear blend skinning (mesh vertices)
 - :func:`load_body_model`: official ``.pkl`` / ``.npz`` files without chumpy
 - :func:`safe_load_pickle`: the restricted unpickler (never executes code)
 """
 
+from .fit import SmplFit, fit_smpl
 from .kinematics import forward_kinematics, smpl_joints, smplx_body_joints
 from .lbs import SkinningModel, lbs_vertices, load_skinning_model
 from .model_files import BodyModel, load_body_model
@@ -15,6 +17,8 @@ from .safe_pickle import Placeholder, UnsafePickleError, safe_load_pickle, to_ar
 
 __all__ = [
     "forward_kinematics",
+    "fit_smpl",
+    "SmplFit",
     "smpl_joints",
     "smplx_body_joints",
     "BodyModel",
