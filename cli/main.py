@@ -23,12 +23,14 @@ def cli() -> None:
 def _register() -> None:
     # Imported here so that ``motionkit --help`` lists every command while each
     # module stays independent of the others.
-    from . import convert_cmd, demo_cmd, eval_cmd, features_cmd
+    from . import convert_cmd, demo_cmd, eval_cmd, export_cmd, features_cmd, fit_cmd
 
     cli.add_command(features_cmd.features)
     cli.add_command(convert_cmd.convert)
     cli.add_command(eval_cmd.eval_command)
     cli.add_command(demo_cmd.demo)
+    cli.add_command(fit_cmd.fit)
+    cli.add_command(export_cmd.export)
 
 
 _register()

@@ -46,9 +46,7 @@ def body_meshes(model, poses, *, betas=None, translation=None):
     ----------
     model : motionkit.body.SkinningModel
     poses : array_like, shape (T, 3 J)
-        Axis-angle of the model's J joints; narrower SMPL-X / SMPL-H poses are
-        zero-padded, wider ones (a 72-wide SMPL pose for a 22-joint body part)
-        are cut to the model's joints.
+        Axis-angle of all the model's J joints.
     betas : array_like, shape (B,), optional
     translation : array_like, shape (T, 3), optional
 
@@ -59,11 +57,6 @@ def body_meshes(model, poses, *, betas=None, translation=None):
     """
     from ..body.lbs import lbs_vertices
 
-    poses = np.asarray(poses, dtype=np.float64)
-    width = 3 * model.num_joints
-    if poses.ndim != 2:
-        raise ParameterError(f"poses must have shape (T, 3 J), got {poses.shape}")
-    poses = np.pad(poses, ((0, 0), (0, max(0, width - poses.shape[1]))))[:, :width]
     vertices, _ = lbs_vertices(model, poses, betas=betas, translation=translation)
     return vertices, model.faces
 
