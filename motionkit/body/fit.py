@@ -25,6 +25,7 @@ from typing import Optional
 import numpy as np
 import scipy.sparse
 from scipy.optimize import least_squares
+from threadpoolctl import threadpool_limits
 
 from ..exceptions import ParameterError
 from ..skeleton import HML_NUM_JOINTS, T2M_PARENTS
@@ -123,6 +124,13 @@ def _unpack(params: np.ndarray, num_frames: int, num_betas: int):
     return poses, frames[:, -3:], betas
 
 
+def _solve(residuals, initial, num_frames: int, num_betas: int, max_evaluations: int):
+    return least_squares(residuals, initial, jac_sparsity=_sparsity(num_frames, num_betas), method="trf",
+                         tr_solver="lsmr", max_nfev=max_evaluations, xtol=1e-10, ftol=1e-10,
+                         # Loose inner tolerances: 5x fewer LSMR steps, same fit after 10 steps.
+                         tr_options={"atol": 1e-4, "btol": 1e-4})
+
+
 def _validated(joints, rest_joints, body_model, num_betas: int):
     positions = valid_joints(joints, min_joints=HML_NUM_JOINTS, min_frames=2)[:, :HML_NUM_JOINTS]
     positions = np.asarray(positions, dtype=np.float64)
@@ -192,10 +200,10 @@ def fit_smpl(
                  prior * (frames - anchor)]
         return np.concatenate(parts + ([shape_prior * betas] if num_betas else []))
 
-    solution = least_squares(residuals, initial, jac_sparsity=_sparsity(num_frames, num_betas), method="trf",
-                             tr_solver="lsmr", max_nfev=max_evaluations, xtol=1e-10, ftol=1e-10,
-                             # Loose inner tolerances: 5x fewer LSMR steps, same fit after 10 steps.
-                             tr_options={"atol": 1e-4, "btol": 1e-4})
+    # The work is many tiny products: BLAS threads only add synchronisation (10x slower
+    # with 2 threads on a loaded 2-core machine), so the solve runs single-threaded.
+    with threadpool_limits(limits=1, user_api="blas"):
+        solution = _solve(residuals, initial, num_frames, num_betas, max_evaluations)
     poses, trans, betas = _unpack(solution.x, num_frames, num_betas)
     fitted_rest = _rest_for(betas, rest, body_model)
     fitted = forward_kinematics(poses, rest_joints=fitted_rest, parents=T2M_PARENTS, translation=trans)
