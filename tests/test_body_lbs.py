@@ -25,10 +25,20 @@ def random_weights(rng, num_vertices, num_joints):
     return weights / weights.sum(axis=1, keepdims=True)
 
 
-@pytest.mark.smplx
-def test_lbs_vertices_match_smplx_in_float64(tmp_path, rng):
-    smplx = pytest.importorskip("smplx")
+@pytest.fixture
+def torch_one_thread():
     torch = pytest.importorskip("torch")
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield torch
+    torch.set_num_threads(before)
+
+
+@pytest.mark.smplx
+@pytest.mark.slow  # importing torch and smplx: ~5 s
+def test_lbs_vertices_match_smplx_in_float64(tmp_path, rng, torch_one_thread):
+    smplx = pytest.importorskip("smplx")
+    torch = torch_one_thread
     model = synthetic_model(rng, num_vertices=SMPL_VERTICES)
     model["weights"] = random_weights(rng, SMPL_VERTICES, 24)
     model["posedirs"] = rng.normal(0, 0.01, model["posedirs"].shape)
