@@ -4,14 +4,16 @@ import dataclasses
 
 import numpy as np
 import pytest
+from click.testing import CliRunner
 from scipy.ndimage import gaussian_filter1d
 
 from motionkit.body import SMPL_MALE_REST_JOINTS, fit_smpl, load_body_model, safe_load_pickle, smpl_joints
 from motionkit.body.warm_start import BONE_OF_JOINT, hml263_warm_start
-from motionkit.convert.demo import synthesize_dance
+from motionkit.convert.demo import make_aist_corpus
 from motionkit.exceptions import ParameterError
 from motionkit.features import HML263_LAYOUT, joints_to_hml263
 from motionkit.skeleton import T2M_PARENTS
+from motionkit_cli.main import cli
 from independent_fk import reference_fk
 from test_body_model_files import synthetic_model
 
@@ -73,13 +75,23 @@ def test_fit_on_the_real_aistpp_fits_and_the_263_round_trip(aistpp_dir):
         assert errors["root_height"] < 0.005 and errors["foot_contacts"] < 0.05
 
 
-def test_fit_on_the_demo_corpus_dances(rng):
-    data = synthesize_dance(240, bpm=120, seed=3)
-    joints = smpl_joints(data["smpl_poses"], translation=data["smpl_trans"] / data["smpl_scaling"])[::3, :22]
-    fit = fit_smpl(joints)
-    assert fit.mean_error_mm < 10.0
-    errors = group_errors(joints, fit.joints(), "humanml3d")
-    assert errors["ric_positions"] < 0.01 and errors["rotations_6d"] < 0.05
+@pytest.mark.slow
+def test_fit_on_the_converted_demo_corpus_reproduces_its_263(tmp_path):
+    root = tmp_path / "aist"
+    info = make_aist_corpus(root, durations=(5.0, 6.0), music=False, num_val=0, num_test=0, num_ignored=0)
+    result = CliRunner().invoke(cli, ["convert", "aist++", str(root), str(tmp_path / "out"), "-j", "1", "-q",
+                                      "--no-audio"])
+    assert result.exit_code == 0, result.output
+    for name in info["names"]:
+        joints = np.load(tmp_path / "out" / "joints60" / f"{name}.npy")[::3, :22].astype(np.float64)
+        fit = fit_smpl(joints)
+        assert fit.mean_error_mm < 10.0
+        # fit -> FK -> 263 against the 263 the converter wrote (humanml3d variant).
+        original = np.load(tmp_path / "out" / "new_joint_vecs" / f"{name}.npy")
+        refitted = joints_to_hml263(fit.joints())
+        errors = {key: np.abs(original[:, g] - refitted[:, g]).mean() for key, g in HML263_LAYOUT.items()}
+        assert errors["ric_positions"] < 0.01 and errors["rotations_6d"] < 0.05, errors
+        assert errors["local_velocities"] < 0.005 and errors["foot_contacts"] < 0.05, errors
 
 
 def test_shape_is_fitted_with_a_body_model(tmp_path, rng):

@@ -104,3 +104,38 @@ def test_skinning_model_errors_name_the_file_and_the_keys(tmp_path, rng):
     np.savez(path, **model)
     with pytest.raises(MotionkitError, match=r"weights has shape \(300, 10\), expected \(300, 24\)"):
         load_skinning_model(path)
+
+
+@pytest.mark.smplx
+@pytest.mark.slow  # importing torch and smplx
+def test_lbs_vertices_match_smplx_on_a_synthetic_smplx_model(tmp_path, rng, torch_one_thread):
+    smplx = pytest.importorskip("smplx")
+    torch = torch_one_thread
+    vertices, joints, betas_count = 10475, 55, 10  # smplx picks landmarks from fixed SMPL-X vertex ids
+    model = synthetic_model(rng, num_joints=55, num_betas=2 * betas_count, num_vertices=vertices)
+    model["weights"] = random_weights(rng, vertices, joints)
+    model.update(
+        hands_componentsl=np.eye(45), hands_componentsr=np.eye(45),
+        hands_meanl=np.zeros(45), hands_meanr=np.zeros(45),
+        lmk_faces_idx=np.arange(51), lmk_bary_coords=np.full((51, 3), 1 / 3),
+        f=rng.integers(0, vertices, (200, 3)).astype(np.int64),
+    )
+    path = tmp_path / "SMPLX_NEUTRAL.npz"
+    np.savez(path, **model)
+    num_frames = 3
+    poses = rng.normal(0, 0.4, (num_frames, 165))
+    transl = rng.normal(0, 1, (num_frames, 3))
+    betas = rng.normal(0, 1, betas_count)
+    body_model = smplx.SMPLX(model_path=str(path), num_betas=betas_count, num_expression_coeffs=betas_count,
+                             use_pca=False, batch_size=num_frames, flat_hand_mean=True, dtype=torch.float64)
+    as_tensor = lambda array: torch.tensor(np.asarray(array), dtype=torch.float64)  # noqa: E731
+    with torch.no_grad():
+        output = body_model(
+            betas=as_tensor(np.tile(betas, (num_frames, 1))), expression=as_tensor(np.zeros((num_frames, 10))),
+            global_orient=as_tensor(poses[:, :3]), body_pose=as_tensor(poses[:, 3:66]),
+            jaw_pose=as_tensor(poses[:, 66:69]), leye_pose=as_tensor(poses[:, 69:72]),
+            reye_pose=as_tensor(poses[:, 72:75]), left_hand_pose=as_tensor(poses[:, 75:120]),
+            right_hand_pose=as_tensor(poses[:, 120:165]), transl=as_tensor(transl),
+        )
+    ours, _ = lbs_vertices(load_skinning_model(path), poses, betas=betas, translation=transl)
+    assert np.abs(ours - output.vertices.numpy()).max() < 1e-6
