@@ -124,7 +124,10 @@ def test_body_model_errors_name_the_file_and_the_expected_keys(tmp_path, rng, pa
     assert result.exit_code == 1
     assert "SMPLX_MALE.npz has 55 joints but the poses have 24" in message(result)
     assert "J_regressor" in message(result)
+    np.savez(tmp_path / "hand.npz", **synthetic_model(rng, num_joints=16))
     np.save(tmp_path / "motion.npy", smpl_joints(np.zeros((3, 72)))[:, :22])
+    result = invoke("fit", "smpl", tmp_path / "motion.npy", tmp_path / "fit.npz", "--body-model", tmp_path / "hand.npz")
+    assert result.exit_code == 1 and "hand.npz has 16 joints, expected an SMPL-family body" in message(result)
     result = invoke("fit", "smpl", tmp_path / "motion.npy", tmp_path / "fit.npz", "--body-model", tmp_path / "no.npz")
     assert result.exit_code == 1
     assert "no.npz" in message(result) and "v_template, shapedirs, J_regressor, kintree_table" in message(result)

@@ -54,6 +54,10 @@ def load_model_file(path, *, skinning: bool, num_pose_joints: int | None = None)
     except MotionkitError as error:
         raise MotionkitError(f"{error} (expected a SMPL / SMPL-H / SMPL-X .pkl or .npz with {keys})") from error
     joints = model.num_joints
+    if joints < 22:
+        raise MotionkitError(
+            f"body model {path} has {joints} joints, expected an SMPL-family body (24, 52 or 55 joints) with {keys}"
+        )
     if num_pose_joints is not None and num_pose_joints != joints:
         raise MotionkitError(
             f"body model {path} has {joints} joints but the poses have {num_pose_joints} "
