@@ -113,3 +113,26 @@ def test_fit_rejects_bad_input():
         fit_smpl(np.zeros((5, 22, 3)) + SMPL_MALE_REST_JOINTS[:22], num_betas=3)
     with pytest.raises(ParameterError, match="22"):
         fit_smpl(np.zeros((5, 10, 3)))
+
+
+def test_jacobian_sparsity_covers_every_dependence_of_the_data_rows(tmp_path, rng):
+    # Dense finite differences of the FK data rows of a 3-frame problem: every non-zero
+    # entry must be in the sparsity pattern the solver groups columns by.
+    from motionkit.body.fit import _PARAMS_PER_FRAME, _sparsity, _unpack
+    from motionkit.body import forward_kinematics
+
+    np.savez(tmp_path / "SMPL_NEUTRAL.npz", **synthetic_model(rng))
+    body = load_body_model(tmp_path / "SMPL_NEUTRAL.npz")
+    num_frames, num_betas = 3, 4
+    params = rng.normal(0, 0.5, num_frames * _PARAMS_PER_FRAME + num_betas)
+
+    def data_rows(x):
+        poses, trans, betas = _unpack(x, num_frames, num_betas)
+        return forward_kinematics(poses, rest_joints=body.rest_joints(betas)[:22], parents=T2M_PARENTS,
+                                  translation=trans).ravel()
+
+    base = data_rows(params)
+    dense = np.stack([data_rows(params + 1e-6 * np.eye(len(params))[k]) - base for k in range(len(params))], 1)
+    pattern = _sparsity(num_frames, num_betas).toarray()[: len(base)] != 0
+    assert not np.any((np.abs(dense) > 1e-12) & ~pattern)
+    assert pattern.sum() < 0.5 * pattern.size  # and it is sparse: frames and subtrees are independent
