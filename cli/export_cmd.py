@@ -52,7 +52,8 @@ def _rotations_of_joints(motion: Path, variant: str, rotations: str):
               help="For joints / 263 input: fit SMPL, or the 263's IK rotations (swing only: no twist, "
                    "FK misses the joints by centimetres).")
 @click.option("--variant", type=click.Choice(["humanml3d", "fixed"]), default="humanml3d", show_default=True)
-@click.option("--body-model", type=click.Path(dir_okay=False), help="Model file for the offsets of SMPL parameters' shape.")
+@click.option("--body-model", type=click.Path(dir_okay=False),
+              help="Model file for the offsets of SMPL parameters' shape.")
 @click.option("--overwrite", is_flag=True)
 def export_bvh(motion, output, fps, rotations, variant, body_model, overwrite):
     """Write MOTION (SMPL parameters .pkl/.npz, or joints / 263 .npy) as a 22-joint SMPL BVH."""
@@ -115,5 +116,6 @@ def _meshes_of(motion: Path, body_model, variant: str, fps):
         vertices, faces = body_meshes(model, params.poses, betas=params.betas, translation=params.translation)
         return vertices, faces, rate
     if body_model is not None:
-        raise click.ClickException("--body-model needs SMPL parameters (.pkl/.npz); fit joints first: motionkit fit smpl")
+        raise click.ClickException(
+            "--body-model needs SMPL parameters (.pkl/.npz); fit joints first: motionkit fit smpl")
     return (*skeleton_meshes(load_joint_motion(motion, variant=variant)), fps or 20.0)

@@ -25,7 +25,8 @@ def fit() -> None:
               help="Frame rate of MOTION (HumanML3D: 20).")
 @click.option("--variant", type=click.Choice(["humanml3d", "fixed"]), default="humanml3d", show_default=True,
               help="Variant of 263 features (ignored for joints).")
-@click.option("--body-model", type=click.Path(dir_okay=False), help="SMPL model file (.pkl/.npz): rest joints and shape.")
+@click.option("--body-model", type=click.Path(dir_okay=False),
+              help="SMPL model file (.pkl/.npz): rest joints and shape.")
 @click.option("--num-betas", type=click.IntRange(min=0), default=0, show_default=True,
               help="Shape coefficients to fit (needs --body-model).")
 @click.option("--smoothness", type=click.FloatRange(min=0), default=0.01, show_default=True)

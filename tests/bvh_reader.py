@@ -12,7 +12,10 @@ from scipy.spatial.transform import Rotation
 
 
 def read_bvh(text: str) -> dict:
-    """Parse BVH text: ``names``, ``parents``, ``offsets`` (J, 3), ``channels`` (per joint), ``frame_time``, ``motion``."""
+    """Parse BVH text.
+
+    Returns ``names``, ``parents``, ``offsets`` (J, 3), ``channels`` (per joint), ``frame_time``, ``motion``.
+    """
     tokens = text.split()
     names, parents, offsets, channels, stack = [], [], [], [], []
     position, last = 0, None

@@ -30,7 +30,8 @@ __all__ = ["write_bvh", "bvh_text"]
 
 def _hierarchy_lines(rest: np.ndarray):
     """Hierarchy lines and the depth-first joint order the MOTION columns follow."""
-    children = {joint: [c for c in range(1, HML_NUM_JOINTS) if T2M_PARENTS[c] == joint] for joint in range(HML_NUM_JOINTS)}
+    children = {joint: [c for c in range(1, HML_NUM_JOINTS) if T2M_PARENTS[c] == joint]
+                for joint in range(HML_NUM_JOINTS)}
     lines, order = [], []
 
     def visit(joint: int, depth: int) -> None:
