@@ -31,8 +31,12 @@ def fit() -> None:
               help="Shape coefficients to fit (needs --body-model).")
 @click.option("--smoothness", type=click.FloatRange(min=0), default=0.01, show_default=True)
 @click.option("--max-evaluations", type=click.IntRange(min=1), default=10, show_default=True)
+@click.option("--backend", type=click.Choice(["scipy", "torch"]), default="scipy", show_default=True,
+              help="scipy: sparse least squares; torch: L-BFGS on the same residual (--device cuda for a GPU).")
+@click.option("--device", default="cpu", show_default=True, help="torch device for --backend torch.")
 @click.option("--overwrite", is_flag=True, help="Replace OUTPUT if it exists.")
-def fit_smpl_command(motion, output, fps, variant, body_model, num_betas, smoothness, max_evaluations, overwrite):
+def fit_smpl_command(motion, output, fps, variant, body_model, num_betas, smoothness, max_evaluations, backend,
+                     device, overwrite):
     """Fit SMPL to MOTION (.npy joints (T, 22, 3) or 263 features) and write OUTPUT.
 
     OUTPUT ``.pkl``: the AIST++ layout (smpl_poses, smpl_trans, smpl_scaling) at
@@ -54,7 +58,7 @@ def fit_smpl_command(motion, output, fps, variant, body_model, num_betas, smooth
     if out_fps != fps:
         joints = resample(joints, fps, out_fps, method="linear")
     result = fit_smpl(joints, rest_joints=SMPL_MALE_REST_JOINTS, body_model=model, num_betas=num_betas,
-                      smoothness=smoothness, max_evaluations=max_evaluations)
+                      smoothness=smoothness, max_evaluations=max_evaluations, backend=backend, device=device)
     save_smpl_params(output, SmplParams(result.poses, result.translation, result.betas, out_fps))
     worst = int(np.argmax(result.joint_error_mm))
     click.echo(

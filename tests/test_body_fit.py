@@ -136,3 +136,21 @@ def test_jacobian_sparsity_covers_every_dependence_of_the_data_rows(tmp_path, rn
     pattern = _sparsity(num_frames, num_betas).toarray()[: len(base)] != 0
     assert not np.any((np.abs(dense) > 1e-12) & ~pattern)
     assert pattern.sum() < 0.5 * pattern.size  # and it is sparse: frames and subtrees are independent
+
+
+@pytest.mark.slow  # imports torch
+def test_the_torch_backend_fits_the_same_residual(rng):
+    torch = pytest.importorskip("torch")
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        joints = smooth_smpl_motion(rng, 40)
+        fit = fit_smpl(joints, backend="torch")
+    finally:
+        torch.set_num_threads(before)
+    assert fit.mean_error_mm < 10.0  # the bar; L-BFGS stops short of the scipy fit (~2 mm here)
+    again = reference_fk(fit.poses.reshape(-1, 24, 3)[:, :22], SMPL_MALE_REST_JOINTS, T2M_PARENTS, fit.translation)
+    np.testing.assert_allclose(1000 * np.linalg.norm(again - joints, axis=-1).mean(axis=0), fit.joint_error_mm,
+                               atol=1e-9)
+    with pytest.raises(ParameterError, match="backend must be"):
+        fit_smpl(joints, backend="jax")

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from typing import Optional
+from typing import Literal, Optional
 
 import numpy as np
 import scipy.sparse
@@ -156,6 +156,8 @@ def fit_smpl(
     prior: float = 0.001,
     shape_prior: float = 0.01,
     max_evaluations: int = 10,
+    backend: Literal["scipy", "torch"] = "scipy",
+    device: str = "cpu",
 ) -> SmplFit:
     """SMPL parameters whose 22 FK joints best match a joint motion.
 
@@ -175,12 +177,21 @@ def fit_smpl(
         (residual units: radians and metres per frame; metres per joint for data).
     max_evaluations : int
         Residual evaluations of the trust-region solver (about one iteration,
-        i.e. one sparse Jacobian, each).
+        i.e. one sparse Jacobian, each); the torch backend runs 20 times as
+        many L-BFGS iterations.
+    backend : {"scipy", "torch"}
+        ``"scipy"``: sparse least squares (default, numpy only).  ``"torch"``:
+        L-BFGS on the same residual over the whole sequence
+        (:mod:`motionkit.body.fit_torch`; needs torch).
+    device : str
+        torch device for ``backend="torch"`` (e.g. ``"cuda"``).
 
     Returns
     -------
     SmplFit
     """
+    if backend not in ("scipy", "torch"):
+        raise ParameterError(f"backend must be 'scipy' or 'torch', got {backend!r}")
     start = time.perf_counter()
     positions, rest = _validated(joints, rest_joints, body_model, num_betas)
     num_frames = len(positions)
@@ -202,9 +213,17 @@ def fit_smpl(
 
     # The work is many tiny products: BLAS threads only add synchronisation (10x slower
     # with 2 threads on a loaded 2-core machine), so the solve runs single-threaded.
-    with threadpool_limits(limits=1, user_api="blas"):
-        solution = _solve(residuals, initial, num_frames, num_betas, max_evaluations)
-    poses, trans, betas = _unpack(solution.x, num_frames, num_betas)
+    if backend == "torch":
+        from .fit_torch import solve_torch
+
+        solution = solve_torch(positions, initial, fitted_joints=FITTED_JOINTS, num_betas=num_betas,
+                               rest_of_betas=lambda betas: _rest_for(betas, rest, body_model),
+                               weights={"smoothness": smoothness, "prior": prior, "shape_prior": shape_prior},
+                               max_iterations=20 * max_evaluations, device=device)
+    else:
+        with threadpool_limits(limits=1, user_api="blas"):
+            solution = _solve(residuals, initial, num_frames, num_betas, max_evaluations).x
+    poses, trans, betas = _unpack(solution, num_frames, num_betas)
     fitted_rest = _rest_for(betas, rest, body_model)
     fitted = forward_kinematics(poses, rest_joints=fitted_rest, parents=T2M_PARENTS, translation=trans)
     smpl_poses = np.zeros((num_frames, 24, 3))
