@@ -13,7 +13,9 @@ second and the mean joint error (mm) of
 - ``adam``: the baseline MDM's ``joints2smpl`` stands for, written here from its
   description: torch Adam (lr 0.01) on the *same* residual (joint positions,
   temporal differences, warm-start prior), from the same 263 warm start,
-  150 iterations per batch of ``--batch`` frames (MDM: 196).
+  150 iterations per batch of ``--batch`` frames (MDM: 196);
+- ``mk-torch`` with ``--torch-device``: ``fit_smpl(backend="torch")`` (L-BFGS);
+  ``--torch-device cuda`` is ready for a GPU machine but was never run.
 
 and the 263 per-channel-group mean absolute error of ``fit -> FK -> 263``
 against the input's 263 (both variants).
@@ -114,6 +116,8 @@ def main() -> None:
                         help="BLAS and torch threads (1: the fit is single-threaded by design)")
     parser.add_argument("--batch", type=int, default=196)
     parser.add_argument("--no-adam", action="store_true", help="Skip the torch baseline.")
+    parser.add_argument("--torch-device", default=None,
+                        help="Also time fit_smpl(backend='torch') on this device (cpu, cuda; cuda never run here).")
     args = parser.parse_args()
     from threadpoolctl import threadpool_limits
 
@@ -130,6 +134,10 @@ def main() -> None:
         fit = fit_smpl(joints)
         seconds = time.perf_counter() - start
         results = {"motionkit": (fit.joints(), seconds)}
+        if args.torch_device:
+            start = time.perf_counter()
+            torch_fit = fit_smpl(joints, backend="torch", device=args.torch_device)
+            results["mk-torch"] = (torch_fit.joints(), time.perf_counter() - start)
         if not args.no_adam:
             results["adam"] = adam_fit(joints, batch=args.batch)
         for method, (fitted, seconds) in results.items():
