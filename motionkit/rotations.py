@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["qmul", "qinv", "qbetween", "quat_to_matrix", "axis_angle_to_quat", "quat_to_cont6d"]
+__all__ = ["qmul", "qinv", "qbetween", "quat_to_matrix", "axis_angle_to_quat", "quat_to_cont6d", "cont6d_to_matrix"]
 
 
 def qmul_parts(q, r):
@@ -143,3 +143,18 @@ def quat_to_cont6d(q: np.ndarray) -> np.ndarray:
         out[..., index] = component
     return out
 
+
+def cont6d_to_matrix(cont6d: np.ndarray) -> np.ndarray:
+    """6D vectors ``(..., 6)`` back to rotation matrices ``(..., 3, 3)`` by Gram-Schmidt.
+
+    The inverse of :func:`quat_to_cont6d` (up to the 6D vector's scale): the
+    first column is the normalised first half, the third is orthogonal to both
+    halves, the second completes the right-handed frame.
+    """
+    cont6d = np.asarray(cont6d)
+    x_raw, y_raw = cont6d[..., 0:3], cont6d[..., 3:6]
+    x = x_raw / np.linalg.norm(x_raw, axis=-1, keepdims=True)
+    z = _cross(x, y_raw)
+    z = z / np.linalg.norm(z, axis=-1, keepdims=True)
+    y = _cross(z, x)
+    return np.stack([x, y, z], axis=-1)

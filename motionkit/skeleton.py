@@ -27,6 +27,8 @@ SMPL_PARENTS = np.array(
 
 #: Number of body joints of HumanML3D: the first 22 SMPL / SMPL-H / SMPL-X joints.
 HML_NUM_JOINTS = 22
+#: Names of those 22 joints (BVH export, CLI reports).
+HML_JOINT_NAMES = SMPL_JOINT_NAMES[:HML_NUM_JOINTS]
 
 #: HumanML3D's kinematic chains (``paramUtil.t2m_kinematic_chain``): right leg,
 #: left leg, spine to head, right arm, left arm.  The arm chains start at

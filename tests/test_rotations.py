@@ -58,3 +58,12 @@ def test_cont6d_is_the_first_two_matrix_columns():
     six_d = np.concatenate([matrices[:, :, 0], matrices[:, :, 1]], axis=-1)
     np.testing.assert_allclose(R.quat_to_cont6d(_wxyz(rotations)), six_d, atol=1e-12)
     np.testing.assert_allclose(R.quat_to_cont6d(2.0 * _wxyz(rotations)), six_d, atol=1e-12)
+
+
+def test_cont6d_to_matrix_inverts_the_6d_of_scipy_matrices(rng):
+    reference = Rotation.random(300, random_state=3).as_matrix()
+    six = np.concatenate([reference[..., :, 0], reference[..., :, 1]], axis=-1)
+    np.testing.assert_allclose(R.cont6d_to_matrix(six), reference, atol=1e-12)
+    # Gram-Schmidt: a scaled, slightly skewed 6D vector gives the same proper rotation.
+    skewed = np.concatenate([3.0 * six[:, :3], 0.5 * six[:, 3:] + 0.1 * six[:, :3]], axis=-1)
+    np.testing.assert_allclose(R.cont6d_to_matrix(skewed), reference, atol=1e-12)

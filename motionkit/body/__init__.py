@@ -2,23 +2,32 @@
 
 - :func:`forward_kinematics`, :func:`smpl_joints`, :func:`smplx_body_joints`, :func:`smplh_joints` (52)
 - :data:`SMPL_MALE_REST_JOINTS` (24, 3): SMPL MALE at zero shape (AIST++'s fitting model)
+- :func:`fit_smpl`: SMPL parameters of a joint motion (least squares, warm start from the 263 IK)
+- :func:`lbs_vertices`, :func:`load_skinning_model`: linear blend skinning (mesh vertices)
 - :func:`load_body_model`: official ``.pkl`` / ``.npz`` files without chumpy
 - :func:`safe_load_pickle`: the restricted unpickler (never executes code)
 """
 
+from .fit import SmplFit, fit_smpl
 from .kinematics import SMPLH_PARENTS_52, forward_kinematics, smpl_joints, smplh_joints, smplx_body_joints
+from .lbs import SkinningModel, lbs_vertices, load_skinning_model
 from .model_files import BodyModel, load_body_model
 from .rest import SMPL_MALE_REST_JOINTS, SMPL_MALE_REST_OFFSETS, SMPL_MALE_REST_PELVIS, SMPL_PARENTS_24
 from .safe_pickle import Placeholder, UnsafePickleError, safe_load_pickle, to_array
 
 __all__ = [
     "forward_kinematics",
+    "fit_smpl",
+    "SmplFit",
     "smpl_joints",
     "smplx_body_joints",
     "smplh_joints",
     "SMPLH_PARENTS_52",
     "BodyModel",
     "load_body_model",
+    "SkinningModel",
+    "lbs_vertices",
+    "load_skinning_model",
     "SMPL_MALE_REST_JOINTS",
     "SMPL_MALE_REST_OFFSETS",
     "SMPL_MALE_REST_PELVIS",
