@@ -137,6 +137,60 @@ def sample_command(checkpoint, texts, audio, frames, num_samples, out_dir, sampl
     _echo(f"wrote {len(records)} motions of {frames} frames to {out_dir}")
 
 
+@cli.group("eval")
+def eval_group() -> None:
+    """The paper's evaluations: music-to-dance on AIST++ (aist) and text-to-motion (t2m)."""
+
+
+@eval_group.command("aist")
+@click.option("--data", "data_dir", required=True, type=click.Path(exists=True, file_okay=False), help="Converted AIST++ folder.")
+@click.option("--checkpoint", type=click.Path(exists=True, dir_okay=False), help="Control (or text) checkpoint.")
+@click.option("--ground-truth", is_flag=True, help="Score the clips' own features instead of a model (the protocol's floor).")
+@click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False), help="Samples and eval_aist.json go here.")
+@click.option("--split", "splits", multiple=True, default=("val", "test"), show_default=True, help="Split list(s) to evaluate; repeat.")
+@click.option("--music", "music_dir", type=click.Path(exists=True, file_okay=False), help="AIST++ music folder (mBR0.wav ...), for BAS.")
+@click.option("--caption", help="One caption for every clip [default: each clip's first texts/ caption].")
+@click.option("--reference", type=click.Choice(["hml263", "joints60"]), default="hml263", show_default=True, help="Bank: the clips' features decoded like the samples, or the 60-FPS capture joints.")
+@click.option("--replications", default=1, show_default=True, type=int)
+@click.option("--seed", default=0, show_default=True, type=int)
+@click.option("--window", type=int, help="Frames per window [default: the config's max_frames].")
+@click.option("--overlap", type=int, help="Frames shared by consecutive windows [default: window // 2].")
+@click.option("--steps", type=int, help="DDIM steps [default: the config's].")
+@click.option("--guidance-text", type=float)
+@click.option("--guidance-audio", type=float)
+@click.option("--device", default="cpu", show_default=True)
+def eval_aist_command(data_dir, checkpoint, ground_truth, out_dir, splits, music_dir, caption, reference, replications,
+                      seed, window, overlap, steps, guidance_text, guidance_audio, device):
+    """Full-length dances for every clip of the splits, scored with FID_k/FID_g/Div_k/Div_g/BAS (Bailando)."""
+    from . import __version__
+    from .eval_aist import checkpoint_sampler, ground_truth_sampler, run_eval_aist
+
+    if bool(checkpoint) == bool(ground_truth):
+        raise click.ClickException("give exactly one of --checkpoint and --ground-truth")
+    provenance = {"mcm_version": __version__, "command": "mcm eval aist"}
+    try:
+        if ground_truth:
+            sampler = ground_truth_sampler(data_dir)
+            provenance.update(checkpoint=None, model="ground truth (the clips' own features)")
+        else:
+            from .checkpoint import load_checkpoint
+
+            loaded = load_checkpoint(checkpoint, device=device)
+            sampler = checkpoint_sampler(loaded, window=window, overlap=overlap, steps=steps,
+                                         guidance_text=guidance_text, guidance_audio=guidance_audio, device=device)
+            provenance.update(checkpoint=str(checkpoint), stage=loaded.meta["stage"], config=loaded.config.to_dict(),
+                              sampling={"window": window or loaded.config.max_frames, "overlap": overlap,
+                                        "steps": steps or loaded.config.ddim_steps, "sampler": loaded.config.sampler,
+                                        "guidance_text": guidance_text, "guidance_audio": guidance_audio})
+        report = run_eval_aist(data_dir, out_dir, sampler, splits=splits, music_dir=music_dir, caption=caption,
+                               reference=reference, replications=replications, seed=seed, provenance=provenance)
+    except (ValueError, ImportError, FileNotFoundError) as error:
+        raise click.ClickException(str(error)) from None
+    for name, value in report["metrics"].items():
+        _echo(f"{name}: {value['mean']:.4f} +- {value['ci95']:.4f}")
+    _echo(f"wrote {Path(out_dir) / 'eval_aist.json'}")
+
+
 def main(argv=None) -> None:
     """Console-script entry point: library errors become one-line messages."""
     run_entry_point(cli, argv, prog_name="mcm")

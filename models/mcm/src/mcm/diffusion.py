@@ -121,9 +121,15 @@ class GaussianDiffusion:
         generator: torch.Generator | None = None,
         device="cpu",
         progress: Callable | None = None,
+        constrain: Callable | None = None,
     ) -> torch.Tensor:
-        """Ancestral sampling over all N steps (fixed-small variance)."""
-        x = torch.randn(shape, generator=generator, device=device)
+        """Ancestral sampling over all N steps (fixed-small variance).
+
+        ``constrain(x) -> x``, when given, is applied to the initial noise and
+        after every step (in-painting, e.g. :mod:`mcm.longform`'s overlaps).
+        """
+        constrain = constrain or (lambda value: value)
+        x = constrain(torch.randn(shape, generator=generator, device=device))
         for step in reversed(range(self.num_steps)):
             t = torch.full((shape[0],), step, dtype=torch.long, device=device)
             x0_hat = model_fn(x, t)
@@ -134,6 +140,7 @@ class GaussianDiffusion:
                 x = mean + torch.exp(0.5 * log_var) * noise
             else:
                 x = mean
+            x = constrain(x)
             if progress is not None:
                 progress(self.num_steps - step)
         return x
@@ -155,14 +162,17 @@ class GaussianDiffusion:
         generator: torch.Generator | None = None,
         device="cpu",
         progress: Callable | None = None,
+        constrain: Callable | None = None,
     ) -> torch.Tensor:
         """DDIM sampling (Song et al. 2021) on a sub-sequence of the training steps.
 
         ``eta = 0`` is deterministic given the initial noise; ``eta = 1``
-        matches DDPM's variance on the sub-sequence.
+        matches DDPM's variance on the sub-sequence.  ``constrain`` as in
+        :meth:`ddpm_sample`.
         """
+        constrain = constrain or (lambda value: value)
         steps = self.ddim_timesteps(num_inference_steps)
-        x = torch.randn(shape, generator=generator, device=device)
+        x = constrain(torch.randn(shape, generator=generator, device=device))
         for index, step in enumerate(steps):
             t = torch.full((shape[0],), int(step), dtype=torch.long, device=device)
             x0_hat = model_fn(x, t)
@@ -173,6 +183,7 @@ class GaussianDiffusion:
             x = abar_prev**0.5 * x0_hat + max(1 - abar_prev - sigma**2, 0.0) ** 0.5 * eps_hat
             if sigma > 0:
                 x = x + sigma * torch.randn(shape, generator=generator, device=device)
+            x = constrain(x)
             if progress is not None:
                 progress(index + 1)
         return x

@@ -17,6 +17,7 @@ import numpy as np
 import torch
 
 from .checkpoint import LoadedModel
+from .longform import inpaint_overlaps, plan_windows, stitch, window_rows
 from .model import MCM, TextMemory
 
 
@@ -81,8 +82,10 @@ def generate(
     seed: int = 0,
     device: str = "cpu",
     normalized: bool = False,
+    window: int | None = None,
+    overlap: int | None = None,
 ) -> np.ndarray:
-    """Sample one motion per caption.
+    """Sample one motion per caption, of any length.
 
     Parameters
     ----------
@@ -90,10 +93,11 @@ def generate(
         From :func:`mcm.load_checkpoint`.
     captions : list of str
     frames : int
-        Frames per motion (20 FPS), at most ``config.max_frames``.
+        Frames per motion (20 FPS).  Longer than ``window``: overlapping
+        windows in-painted at every step (:mod:`mcm.longform`).
     audio_rows : (T, A) array, optional
-        Raw audio-feature rows (the converter's recipe, one per frame),
-        shared by every caption; needs a control checkpoint.
+        Raw audio-feature rows (the converter's recipe, one per frame, ``T >=
+        frames``), shared by every caption; needs a control checkpoint.
     sampler : {"ddpm", "ddim"}, optional
         Default: the config's.
     steps : int, optional
@@ -106,16 +110,26 @@ def generate(
         Seeds the initial and per-step noise.
     normalized : bool
         Return the model's normalised space instead of raw features.
+    window : int, optional
+        Frames per window (default and maximum: ``config.max_frames``).
+    overlap : int, optional
+        Frames shared by consecutive windows (default: ``window // 2``, EDGE's).
 
     Returns
     -------
     np.ndarray, shape (len(captions), frames, 263), float32
         De-normalised with the checkpoint's (the folder's) Mean/Std, ready
         for ``motionkit eval`` and :func:`motionkit.features.hml263_to_joints`.
+        Cost: ``steps x windows`` network evaluations per motion (batched).
     """
     model, diffusion, config = loaded.model.to(device).eval(), loaded.diffusion, loaded.config
-    if not 1 <= frames <= config.max_frames:
-        raise ValueError(f"frames must be in [1, {config.max_frames}], got {frames}")
+    window = config.max_frames if window is None else int(window)
+    if not 1 <= window <= config.max_frames:
+        raise ValueError(f"window must be in [1, {config.max_frames}], got {window}")
+    overlap = window // 2 if overlap is None else int(overlap)
+    if int(frames) < 1:
+        raise ValueError(f"frames must be >= 1, got {frames}")
+    plan = plan_windows(frames, window, overlap)
     captions = [str(c) for c in captions]
     batch = len(captions)
     sampler = sampler or config.sampler
@@ -123,31 +137,37 @@ def generate(
     guidance_text = config.guidance_text if guidance_text is None else float(guidance_text)
     guidance_audio = config.guidance_audio if guidance_audio is None else float(guidance_audio)
 
-    text = model.encode_text(loaded.text_encoder(captions).to(device))
+    # Window-major rows: item b, window i is row b * W + i.
+    window_captions = [caption for caption in captions for _ in range(plan.count)]
+    rows = len(window_captions)
+    text = model.encode_text(loaded.text_encoder(window_captions).to(device))
     null_text = None
     if guidance_text != 1.0:
         null_text = model.encode_text(
-            loaded.text_encoder(captions).to(device), keep=torch.zeros(batch, dtype=torch.bool, device=device)
+            loaded.text_encoder(window_captions).to(device), keep=torch.zeros(rows, dtype=torch.bool, device=device)
         )
     audio = None
     if audio_rows is not None:
-        audio = _normalized_audio(loaded, audio_rows, frames).to(device)[None].expand(batch, -1, -1)
-    valid = torch.ones(batch, frames, dtype=torch.bool, device=device)
+        audio = _normalized_audio(loaded, audio_rows, plan.frames)
+        audio = torch.from_numpy(window_rows(audio.numpy(), plan)).to(device).repeat(batch, 1, 1)
+    valid = torch.ones(rows, plan.window, dtype=torch.bool, device=device)
     model_fn = guided_model_fn(
         model, text, valid=valid, null_text=null_text, audio=audio,
         guidance_text=guidance_text, guidance_audio=guidance_audio,
     )
     generator = torch.Generator(device=device).manual_seed(int(seed))
-    shape = (batch, frames, config.nfeats)
+    shape = (rows, plan.window, config.nfeats)
+    constrain = None if plan.count == 1 else (lambda x: inpaint_overlaps(x, plan, batch))
     if sampler == "ddpm":
-        motion = diffusion.ddpm_sample(model_fn, shape, generator=generator, device=device)
+        motion = diffusion.ddpm_sample(model_fn, shape, generator=generator, device=device, constrain=constrain)
     elif sampler == "ddim":
         motion = diffusion.ddim_sample(
-            model_fn, shape, num_inference_steps=steps, eta=eta, generator=generator, device=device
+            model_fn, shape, num_inference_steps=steps, eta=eta, generator=generator, device=device,
+            constrain=constrain,
         )
     else:
         raise ValueError(f"sampler must be 'ddpm' or 'ddim', got {sampler!r}")
-    motion = motion.float().cpu().numpy()
+    motion = stitch(motion, plan, batch).float().cpu().numpy()
     if normalized:
         return motion
     mean = loaded.meta["mean"].numpy()
