@@ -13,6 +13,7 @@ loads with ``weights_only=True``):
                       (``std`` includes ``feat_bias``)
 ``audio_mean``, ``audio_std``  (A,) audio-row normalisation, or None
 ``data_dir``, ``step``, ``losses``  provenance
+``training_state``    optimiser, gradient-scaler, step and seed (``mcm train --resume``), or None
 ``motionkit_version``, ``mcm_version``, ``torch_version``
 """
 
@@ -64,6 +65,7 @@ def save_checkpoint(
     data_dir=None,
     step: int = 0,
     losses=(),
+    training_state: dict | None = None,
 ) -> Path:
     """Write a checkpoint atomically (temporary file in the same folder, then rename)."""
     path = Path(path)
@@ -82,6 +84,7 @@ def save_checkpoint(
         "data_dir": None if data_dir is None else str(data_dir),
         "step": int(step),
         "losses": [float(loss) for loss in losses],
+        "training_state": training_state,
         **_versions(),
     }
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -32,8 +32,19 @@ def cli() -> None:
 @click.option("--device", default="cpu", show_default=True)
 @click.option("--seed", type=int, help="Seed [default: the config's].")
 @click.option("--allow-missing-text", is_flag=True, help="Clips without texts/{id}.txt get an empty caption.")
-def train_command(data_dir, stage, config_name, init_checkpoint, out_path, steps, batch_size, text_encoder, clip_weights, device, seed, allow_missing_text):
-    """Train one stage and write a checkpoint."""
+@click.option("--single-branch", is_flag=True, help="Control stage ablation: train the main branch with the audio projection at its input, no control branch.")
+@click.option("--precision", type=click.Choice(["fp32", "bf16", "fp16"]), help="Autocast precision [default: the config's].")
+@click.option("--grad-accum", type=int, help="Micro-batches per optimiser step (the batch size stays the global batch).")
+@click.option("--save-every", type=int, help="Write the checkpoint every N steps [default: the config's].")
+@click.option("--resume", type=click.Path(exists=True, dir_okay=False), help="Continue a run from its checkpoint (weights, optimiser, data order); --steps is the total.")
+@click.option("--log", "log_path", type=click.Path(dir_okay=False), help="JSON-lines training log [default: OUT with .jsonl].")
+def train_command(data_dir, stage, config_name, init_checkpoint, out_path, steps, batch_size, text_encoder, clip_weights,
+                  device, seed, allow_missing_text, single_branch, precision, grad_accum, save_every, resume, log_path):
+    """Train one stage and write a checkpoint.
+
+    Several GPUs: `torchrun --nproc_per_node N -m mcm.cli train ...` (DDP; the
+    batch size is the global batch, split over the processes).
+    """
     from .config import load_config
     from .text import get_text_encoder
     from .train import train
@@ -46,7 +57,13 @@ def train_command(data_dir, stage, config_name, init_checkpoint, out_path, steps
         config = config.replace(text_encoder=text_encoder)
     if batch_size:
         config = config.replace(batch_size_text=batch_size, batch_size_control=batch_size)
-    if stage == "control" and not init_checkpoint:
+    changes = {"precision": precision, "grad_accum": grad_accum, "save_every": save_every}
+    config = config.replace(**{key: value for key, value in changes.items() if value is not None})
+    if single_branch:
+        if stage != "control":
+            raise click.ClickException("--single-branch is a control-stage option")
+        config = config.replace(single_branch=True)
+    if stage == "control" and not init_checkpoint and not resume:
         raise click.ClickException("--stage control needs --init <text-stage checkpoint>")
     encoder = None
     if stage == "text" and config.text_encoder == "clip":
@@ -65,9 +82,13 @@ def train_command(data_dir, stage, config_name, init_checkpoint, out_path, steps
             seed=seed,
             log=_echo,
             allow_missing_text=allow_missing_text,
+            resume=resume,
+            log_path=log_path or out_path.with_suffix(".jsonl"),
         )
     except (ValueError, ImportError, FileNotFoundError) as error:
         raise click.ClickException(str(error)) from None
+    if result.trainer.rank != 0:
+        return
     first, last = result.losses[0], sum(result.losses[-10:]) / len(result.losses[-10:])
     _echo(f"wrote {result.checkpoint} ({len(result.losses)} steps, loss {first:.4f} -> {last:.4f})")
 

@@ -15,6 +15,7 @@ from pathlib import Path
 
 CHANNEL_ATTENTION_VARIANTS = ("grouped", "paper_softmax")
 TEXT_ENCODERS = ("minilm", "clip", "hashing")
+PRECISIONS = ("fp32", "bf16", "fp16")
 
 
 @dataclass
@@ -77,6 +78,16 @@ class MCMConfig:
     ddim_steps: int = 50
     guidance_text: float = 1.0
     guidance_audio: float = 1.0
+    # -- control stage variant -------------------------------------------------------
+    #: The paper's single-branch ablation: no control branch; the audio projection is added
+    #: to the main branch's input and the main branch itself is trained.
+    single_branch: bool = False
+    # -- scaling (mcm.train) -------------------------------------------------------------
+    #: "fp32", or autocast in "bf16" / "fp16" (fp16 with a gradient scaler on CUDA).
+    precision: str = "fp32"
+    #: Micro-batches per optimiser step; the batch sizes above are the *global* batch
+    #: (all processes, all micro-batches), so results do not depend on the GPU count.
+    grad_accum: int = 1
     extra: dict = field(default_factory=dict)
 
     def __post_init__(self):
@@ -93,6 +104,10 @@ class MCMConfig:
             raise ValueError(
                 f"text_latent_dim ({self.text_latent_dim}) must be divisible by text_num_heads ({self.text_num_heads})"
             )
+        if self.precision not in PRECISIONS:
+            raise ValueError(f"precision must be one of {PRECISIONS}, got {self.precision!r}")
+        if int(self.grad_accum) < 1:
+            raise ValueError(f"grad_accum must be >= 1, got {self.grad_accum}")
         if self.sampler not in ("ddpm", "ddim"):
             raise ValueError(f"sampler must be 'ddpm' or 'ddim', got {self.sampler!r}")
 

@@ -31,6 +31,8 @@ from .layers import MWNetLayer, zero_module
 from .text import TextTokens
 
 CONTROL_PREFIXES = ("control_encoder.", "control_branch.", "zero_proj_layers.")
+#: What the single-branch ablation trains: the main branch itself and the audio projection.
+SINGLE_BRANCH_PREFIXES = ("main_branch.", "control_encoder.")
 
 
 def timestep_embedding(timesteps: torch.Tensor, dim: int, max_period: float = 10000.0) -> torch.Tensor:
@@ -114,6 +116,7 @@ class MCM(nn.Module):
 
         if self.audio_dim is not None:
             self.control_encoder = AudioEncoder(self.audio_dim, latent)
+        if self.audio_dim is not None and not config.single_branch:
             self.control_branch = copy.deepcopy(self.main_branch)
             self.zero_proj_layers = nn.ModuleList(
                 [zero_module(nn.Linear(latent, latent)) for _ in range(config.num_layers)]
@@ -143,13 +146,24 @@ class MCM(nn.Module):
         Call after loading the text-stage weights; fluide1022/MCM copies at
         construction time (random weights) instead.
         """
-        if not self.has_control:
-            raise RuntimeError("this model has no control branch (built with audio_dim=None)")
+        if not self.has_control or self.single_branch:
+            raise RuntimeError("this model has no control branch (built with audio_dim=None or single_branch)")
         self.control_branch.load_state_dict(self.main_branch.state_dict())
 
+    @property
+    def single_branch(self) -> bool:
+        """The ablation: audio projection added to the main branch's input, no control branch."""
+        return self.has_control and bool(self.config.single_branch)
+
+    @property
+    def control_prefixes(self) -> tuple:
+        """Parameter-name prefixes the control stage trains."""
+        return SINGLE_BRANCH_PREFIXES if self.single_branch else CONTROL_PREFIXES
+
     def control_parameters(self) -> list[nn.Parameter]:
-        """Parameters trained in the control stage: audio encoder, control branch, bridges."""
-        return [p for name, p in self.named_parameters() if name.startswith(CONTROL_PREFIXES)]
+        """Parameters trained in the control stage: audio encoder, control branch, bridges
+        (single-branch ablation: audio encoder and main branch)."""
+        return [p for name, p in self.named_parameters() if name.startswith(self.control_prefixes)]
 
     def freeze_main(self) -> None:
         """Freeze everything but the control parts (``requires_grad=False``, never ``no_grad``).
@@ -159,8 +173,9 @@ class MCM(nn.Module):
         """
         if not self.has_control:
             raise RuntimeError("this model has no control branch (built with audio_dim=None)")
+        prefixes = self.control_prefixes
         for name, parameter in self.named_parameters():
-            parameter.requires_grad_(name.startswith(CONTROL_PREFIXES))
+            parameter.requires_grad_(name.startswith(prefixes))
 
     # -- conditioning -------------------------------------------------------------
     def encode_text(self, tokens: TextTokens, *, keep: torch.Tensor | None = None) -> TextMemory:
@@ -178,15 +193,15 @@ class MCM(nn.Module):
         if features.shape[-1] != self.text_dim:
             raise ValueError(f"text features must have width {self.text_dim}, got {features.shape[-1]}")
         if keep is not None:
-            keep = keep.to(features.device)
-            drop = ~keep
-            if drop.any():
-                features = features.clone()
-                mask = mask.clone()
-                features[drop] = 0.0
-                features[drop, 0] = self.null_text_token
-                mask[drop] = False
-                mask[drop, 0] = True
+            # Dropped rows: the null token first, nothing else.  Written with torch.where so that
+            # the null token is in the graph of every training step (DDP needs every trainable
+            # parameter to take part, also in steps that drop nothing).
+            drop = ~keep.to(device=features.device, dtype=torch.bool)
+            first = torch.zeros_like(mask)
+            first[:, 0] = True
+            null = torch.where(first[:, :, None], self.null_text_token, torch.zeros_like(features))
+            features = torch.where(drop[:, None, None], null, features)
+            mask = torch.where(drop[:, None], first, mask)
         hidden = self.text_pre_proj(features)
         hidden = self.textTransEncoder(hidden, src_key_padding_mask=~mask)
         hidden = self.text_ln(hidden)
@@ -246,10 +261,14 @@ class MCM(nn.Module):
                     f"audio must have shape ({batch}, {frames}, {self.audio_dim}), got {tuple(audio.shape)}"
                 )
             frame_mask = valid[:, :, None].to(h.dtype)
-            h_control = h + self.control_encoder(audio * frame_mask)
             gate = frame_mask
             if audio_keep is not None:
                 gate = gate * audio_keep.to(h.dtype)[:, None, None]
+            if self.single_branch:
+                h = h + self.control_encoder(audio * frame_mask) * gate
+                audio = None
+        if audio is not None:
+            h_control = h + self.control_encoder(audio * frame_mask)
             controls = []
             for layer, bridge in zip(self.control_branch, self.zero_proj_layers):
                 h_control = layer(h_control, emb, valid, text.tokens, text.mask)
