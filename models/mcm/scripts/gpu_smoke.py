@@ -43,7 +43,9 @@ def _timed_steps(trainer, steps: int, device: str) -> dict:
     return {
         "steps": steps,
         "batch": trainer.batch_size,
+        "precision": trainer.config.precision,
         "seconds_per_step": elapsed / max(steps, 1),
+        "steps_per_s": steps / max(elapsed, 1e-9),
         "loss_first": trainer.losses[0],
         "loss_last10": float(np.mean(trainer.losses[-10:])),
         "finite": bool(np.all(np.isfinite(trainer.losses))),
@@ -62,6 +64,8 @@ def main() -> None:
     parser.add_argument("--sample-batch", type=int, default=32)
     parser.add_argument("--ddim-steps", type=int, default=50)
     parser.add_argument("--ddpm", action="store_true", help="also time 1000-step DDPM sampling")
+    parser.add_argument("--autocast-steps", type=int, default=30, help="text-stage steps timed per precision")
+    parser.add_argument("--precisions", default="fp32,bf16", help="precisions timed on one GPU")
     parser.add_argument("--out", default=".")
     args = parser.parse_args()
 
@@ -95,6 +99,13 @@ def main() -> None:
     print(json.dumps({"text_stage": results["text_stage"]}), flush=True)
     text_ckpt = trainer.save(work / "text.pt", data_dir=data_dir)
     del trainer
+    results["text_stage_by_precision"] = {}
+    for precision in args.precisions.split(","):
+        timed = mcm.make_trainer(data_dir, stage="text", config=config.replace(precision=precision),
+                                 device=args.device, seed=0)
+        results["text_stage_by_precision"][precision] = _timed_steps(timed, args.autocast_steps, args.device)
+        print(json.dumps({f"text_stage_{precision}": results["text_stage_by_precision"][precision]}), flush=True)
+        del timed
 
     control = mcm.make_trainer(data_dir, stage="control", init_checkpoint=text_ckpt, device=args.device, seed=1)
     results["parameters_control_trainable"] = sum(p.numel() for p in control.model.control_parameters())
@@ -129,6 +140,19 @@ def main() -> None:
             "finite": bool(np.all(np.isfinite(motions))),
         }
         print(json.dumps({name: sampling[name]}), flush=True)
+    # Long-form: three windows of music, overlapping windows in-painted at every step.
+    # (The synthetic clips are shorter: their audio rows are repeated, which is fine for a timing.)
+    long_frames = 3 * loaded.config.max_frames
+    long_audio = np.resize(audio, (long_frames, audio.shape[1]))
+    _sync(args.device)
+    started = time.perf_counter()
+    long = mcm.generate(loaded, captions[:4], frames=long_frames, audio_rows=long_audio, steps=args.ddim_steps,
+                        device=args.device, seed=0)
+    _sync(args.device)
+    sampling["ddim_long_3x_window"] = {"batch": len(long), "frames": long_frames,
+                                       "seconds": time.perf_counter() - started,
+                                       "finite": bool(np.all(np.isfinite(long)))}
+    print(json.dumps({"ddim_long_3x_window": sampling["ddim_long_3x_window"]}), flush=True)
     results["sampling"] = sampling
     np.save(out / "sample_000.npy", motions[0])
     (out / "smoke.json").write_text(json.dumps(results, indent=2) + "\n")

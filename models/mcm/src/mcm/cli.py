@@ -97,7 +97,9 @@ def train_command(data_dir, stage, config_name, init_checkpoint, out_path, steps
 @click.option("--checkpoint", required=True, type=click.Path(exists=True, dir_okay=False))
 @click.option("--text", "texts", multiple=True, required=True, help="Caption; repeat for several.")
 @click.option("--audio", type=click.Path(exists=True, dir_okay=False), help="Audio: FILE.wav (motionkit's 35-d recipe) or FEATS.npy (T, A) rows at 20 FPS.")
-@click.option("--frames", type=int, help="Frames at 20 FPS [default: the audio's length or the config's max].")
+@click.option("--frames", type=int, help="Frames at 20 FPS, any length [default: the whole audio, else the config's max_frames].")
+@click.option("--window", type=int, help="Frames per window of long samples [default and max: the config's max_frames].")
+@click.option("--overlap", type=int, help="Frames shared by consecutive windows, in-painted at every step [default: window // 2].")
 @click.option("--num-samples", default=1, show_default=True, help="Motions per caption.")
 @click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False))
 @click.option("--sampler", type=click.Choice(["ddpm", "ddim"]), help="[default: the config's]")
@@ -108,16 +110,20 @@ def train_command(data_dir, stage, config_name, init_checkpoint, out_path, steps
 @click.option("--device", default="cpu", show_default=True)
 @click.option("--clip-weights", help="open-clip weights for a checkpoint trained with CLIP.")
 @click.option("--name", help="File stem [default: the audio file's stem, else 'sample'].")
-def sample_command(checkpoint, texts, audio, frames, num_samples, out_dir, sampler, steps, guidance_text, guidance_audio, seed, device, clip_weights, name):
+def sample_command(checkpoint, texts, audio, frames, window, overlap, num_samples, out_dir, sampler, steps,
+                   guidance_text, guidance_audio, seed, device, clip_weights, name):
     """Sample motions: OUT/NAME.npy (one motion) or OUT/NAME_000.npy ... (T, 263) raw features, and OUT/samples.json.
 
     With audio, NAME defaults to the audio file's stem, so that an AIST++ clip or
-    music id in it lets `motionkit eval --music DIR` find the music.
+    music id in it lets `motionkit eval --music DIR` find the music.  Motions
+    longer than the window are sampled as overlapping windows (EDGE); the cost
+    is steps x windows network evaluations.
     """
     import numpy as np
     from motionkit.io import save_json, save_npy
 
     from .checkpoint import load_checkpoint
+    from .longform import plan_windows
     from .sample import generate, load_audio_rows
 
     options = {"pretrained": clip_weights} if clip_weights else {}
@@ -125,14 +131,16 @@ def sample_command(checkpoint, texts, audio, frames, num_samples, out_dir, sampl
         loaded = load_checkpoint(checkpoint, device=device, **options)
         audio_rows = load_audio_rows(audio) if audio else None
         if frames is None:
-            frames = loaded.config.max_frames
-            if audio_rows is not None:
-                frames = min(frames, audio_rows.shape[0])
+            frames = loaded.config.max_frames if audio_rows is None else audio_rows.shape[0]
         captions = [text for text in texts for _ in range(num_samples)]
+        window = window or loaded.config.max_frames
+        overlap = window // 2 if overlap is None else overlap
         motions = generate(
             loaded, captions, frames=frames, audio_rows=audio_rows, sampler=sampler, steps=steps,
             guidance_text=guidance_text, guidance_audio=guidance_audio, seed=seed, device=device,
+            window=window, overlap=overlap,
         )
+        plan = plan_windows(frames, window, overlap)
     except (ValueError, ImportError, FileNotFoundError) as error:
         raise click.ClickException(str(error)) from None
     if not np.all(np.isfinite(motions)):
@@ -151,6 +159,11 @@ def sample_command(checkpoint, texts, audio, frames, num_samples, out_dir, sampl
             "audio": None if audio is None else str(audio),
             "seed": seed,
             "fps": 20,
+            "guidance_text": loaded.config.guidance_text if guidance_text is None else guidance_text,
+            "guidance_audio": loaded.config.guidance_audio if guidance_audio is None else guidance_audio,
+            "window": window,
+            "overlap": overlap,
+            "windows": plan.count,
             "representation": "hml263 (raw, de-normalised with the training folder's Mean/Std)",
             "samples": records,
         },
@@ -210,6 +223,47 @@ def eval_aist_command(data_dir, checkpoint, ground_truth, out_dir, splits, music
     for name, value in report["metrics"].items():
         _echo(f"{name}: {value['mean']:.4f} +- {value['ci95']:.4f}")
     _echo(f"wrote {Path(out_dir) / 'eval_aist.json'}")
+
+
+@eval_group.command("t2m")
+@click.option("--data", "data_dir", required=True, type=click.Path(exists=True, file_okay=False), help="HumanML3D-style folder (texts/ with word/POS tokens, test.txt).")
+@click.option("--checkpoint", required=True, type=click.Path(exists=True, dir_okay=False))
+@click.option("--evaluator", required=True, type=click.Path(exists=True), help="T2M evaluator: text_mot_match/model/finest.tar (or its checkpoints/t2m folder).")
+@click.option("--evaluator-meta", required=True, type=click.Path(exists=True, file_okay=False), help="Folder with the evaluator's mean.npy / std.npy (Comp_v6_KLD01/meta).")
+@click.option("--glove", required=True, type=click.Path(exists=True, file_okay=False), help="Folder with our_vab_data.npy / _words.pkl / _idx.pkl (official download only: pickles).")
+@click.option("--out", "out_path", required=True, type=click.Path(dir_okay=False), help="Report JSON.")
+@click.option("--split", default="test", show_default=True)
+@click.option("--replications", default=20, show_default=True, type=int)
+@click.option("--seed", default=0, show_default=True, type=int)
+@click.option("--mm-captions", default=0, show_default=True, type=int, help="MultiModality captions (protocol: 100); 0 leaves it out.")
+@click.option("--mm-repeats", default=30, show_default=True, type=int, help="Generations per MultiModality caption.")
+@click.option("--steps", type=int, help="DDIM steps [default: the config's].")
+@click.option("--guidance-text", type=float)
+@click.option("--device", default="cpu", show_default=True)
+def eval_t2m_command(data_dir, checkpoint, evaluator, evaluator_meta, glove, out_path, split, replications, seed,
+                     mm_captions, mm_repeats, steps, guidance_text, device):
+    """Text-to-motion metrics (R-precision, FID, MM Dist, Diversity, MModality) with 95 % intervals."""
+    from motionkit.t2m import load_evaluator, load_word_vectors
+
+    from . import __version__
+    from .checkpoint import load_checkpoint
+    from .eval_t2m import checkpoint_text_sampler, run_eval_t2m
+
+    try:
+        loaded = load_checkpoint(checkpoint, device=device)
+        meta = Path(evaluator_meta)
+        t2m = load_evaluator(evaluator, mean=meta / "mean.npy", std=meta / "std.npy", device=device)
+        sampler = checkpoint_text_sampler(loaded, steps=steps, guidance_text=guidance_text, device=device)
+        report = run_eval_t2m(
+            data_dir, sampler, t2m, load_word_vectors(glove), split=split, replications=replications, seed=seed,
+            mm_captions=mm_captions, mm_repeats=mm_repeats, out_path=out_path,
+            provenance={"checkpoint": str(checkpoint), "config": loaded.config.to_dict(),
+                        "mcm_version": __version__, "command": "mcm eval t2m"},
+        )
+    except (ValueError, ImportError, FileNotFoundError) as error:
+        raise click.ClickException(str(error)) from None
+    click.echo(report["table"])
+    _echo(f"wrote {out_path}")
 
 
 def main(argv=None) -> None:
