@@ -80,7 +80,10 @@ def plan_windows(frames: int, window: int, overlap: int) -> WindowPlan:
     return WindowPlan(frames, window, tuple(starts))
 
 
-def inpaint_overlaps(x: torch.Tensor, plan: WindowPlan, batch: int) -> torch.Tensor:
+BLENDS = ("copy", "linear")
+
+
+def inpaint_overlaps(x: torch.Tensor, plan: WindowPlan, batch: int, blend: str = "copy") -> torch.Tensor:
     """Copy each window's overlapping tail into the next window's head.
 
     Parameters
@@ -89,18 +92,31 @@ def inpaint_overlaps(x: torch.Tensor, plan: WindowPlan, batch: int) -> torch.Ten
         Window-major within each item: row ``b * W + i`` is window ``i`` of item ``b``.
     plan : WindowPlan
     batch : int
+    blend : {"copy", "linear"}
+        ``"copy"`` (EDGE): the head becomes the previous tail.  ``"linear"``:
+        the head becomes ``w_k prev + (1 - w_k) own`` with ``w_k = 1 - (k + 1) / (O + 1)``
+        over the overlap's ``O`` frames, so the imposed context fades out instead
+        of ending at a hard edge (an extension; EDGE does not do it).
 
     Returns
     -------
-    tensor, same shape (a new tensor; windows are processed in order, so a
-    frame shared by three windows ends equal in all of them).
+    tensor, same shape (a new tensor; windows are processed in order, so with
+    ``"copy"`` a frame shared by three windows ends equal in all of them).
     """
+    if blend not in BLENDS:
+        raise ValueError(f"blend must be one of {BLENDS}, got {blend!r}")
     if plan.count == 1:
         return x
     view = x.reshape(batch, plan.count, plan.window, *x.shape[2:]).clone()
     for index in range(1, plan.count):
         shared = plan.overlap_before(index)
-        view[:, index, :shared] = view[:, index - 1, plan.window - shared :]
+        previous = view[:, index - 1, plan.window - shared :]
+        if blend == "copy":
+            view[:, index, :shared] = previous
+        else:
+            weight = 1.0 - torch.arange(1, shared + 1, dtype=x.dtype, device=x.device) / (shared + 1)
+            weight = weight.view(1, shared, *([1] * (x.dim() - 2)))
+            view[:, index, :shared] = weight * previous + (1.0 - weight) * view[:, index, :shared]
     return view.reshape(x.shape)
 
 

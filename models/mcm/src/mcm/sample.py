@@ -17,7 +17,7 @@ import numpy as np
 import torch
 
 from .checkpoint import LoadedModel
-from .longform import inpaint_overlaps, plan_windows, stitch, window_rows
+from .longform import BLENDS, inpaint_overlaps, plan_windows, stitch, window_rows
 from .model import MCM, TextMemory
 
 
@@ -84,6 +84,7 @@ def generate(
     normalized: bool = False,
     window: int | None = None,
     overlap: int | None = None,
+    blend: str = "copy",
 ) -> np.ndarray:
     """Sample one motion per caption, of any length.
 
@@ -114,6 +115,9 @@ def generate(
         Frames per window (default and maximum: ``config.max_frames``).
     overlap : int, optional
         Frames shared by consecutive windows (default: ``window // 2``, EDGE's).
+    blend : {"copy", "linear"}
+        How the previous window's tail is in-painted into the next window's
+        head at every step (:func:`mcm.longform.inpaint_overlaps`; "copy" is EDGE's).
 
     Returns
     -------
@@ -127,6 +131,8 @@ def generate(
     if not 1 <= window <= config.max_frames:
         raise ValueError(f"window must be in [1, {config.max_frames}], got {window}")
     overlap = window // 2 if overlap is None else int(overlap)
+    if blend not in BLENDS:
+        raise ValueError(f"blend must be one of {BLENDS}, got {blend!r}")
     if int(frames) < 1:
         raise ValueError(f"frames must be >= 1, got {frames}")
     plan = plan_windows(frames, window, overlap)
@@ -157,7 +163,7 @@ def generate(
     )
     generator = torch.Generator(device=device).manual_seed(int(seed))
     shape = (rows, plan.window, config.nfeats)
-    constrain = None if plan.count == 1 else (lambda x: inpaint_overlaps(x, plan, batch))
+    constrain = None if plan.count == 1 else (lambda x: inpaint_overlaps(x, plan, batch, blend))
     if sampler == "ddpm":
         motion = diffusion.ddpm_sample(model_fn, shape, generator=generator, device=device, constrain=constrain)
     elif sampler == "ddim":
