@@ -74,15 +74,23 @@ def test_tiny_model_scores_finite_and_reproducible(demo, control_checkpoint, tmp
 
 
 def test_perfect_model_scores_zero_fid_through_the_same_command(demo, tmp_path):
-    _run(["--data", demo["data"], "--ground-truth", "--music", demo["music"], "--out", tmp_path / "gt"])
+    _run(["--data", demo["data"], "--ground-truth", "--bank", "evaluated", "--music", demo["music"],
+          "--out", tmp_path / "gt"])
     report = json.loads((tmp_path / "gt" / "eval_aist.json").read_text())
     assert report["metrics"]["fid_k"]["mean"] == pytest.approx(0.0, abs=1e-6)
     assert report["metrics"]["fid_g"]["mean"] == pytest.approx(0.0, abs=1e-6)
     assert report["metrics"]["div_k"]["mean"] > 0 and np.isfinite(report["metrics"]["bas"]["mean"])
+    assert report["bank_clips"] == report["clips"]
+    # Bailando's bank of every clip: the train clip joins the reference, so FID is no longer 0.
+    _run(["--data", demo["data"], "--ground-truth", "--out", tmp_path / "all"])
+    everything = json.loads((tmp_path / "all" / "eval_aist.json").read_text())
+    assert len(everything["bank_clips"]) > len(everything["clips"]) and everything["bank"] == "all"
+    assert everything["metrics"]["fid_k"]["mean"] > 1e-3 and "bas" not in everything["metrics"]
     # The 60-FPS capture bank: the conversion's own error is what remains.
-    _run(["--data", demo["data"], "--ground-truth", "--reference", "joints60", "--out", tmp_path / "j60"])
+    _run(["--data", demo["data"], "--ground-truth", "--bank", "evaluated", "--reference", "joints60",
+          "--out", tmp_path / "j60"])
     raw = json.loads((tmp_path / "j60" / "eval_aist.json").read_text())
-    assert raw["metrics"]["fid_k"]["mean"] > 1e-3 and "bas" not in raw["metrics"]
+    assert raw["metrics"]["fid_k"]["mean"] > 1e-3
 
 
 def test_needs_a_model_or_ground_truth(demo, tmp_path):

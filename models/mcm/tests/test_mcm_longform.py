@@ -1,7 +1,7 @@
 """Long-form sampling: overlapping windows in-painted at every denoising step (EDGE's recipe).
 
 A tiny text model is trained briefly on the synthetic walking folder with a
-24-frame window; samples three windows long must have no seam at the window
+16-frame window; samples three windows long must have no seam at the window
 boundaries, where naive concatenation of independent windows jumps.
 """
 
@@ -17,12 +17,12 @@ import mcm
 from mcm.longform import inpaint_overlaps, plan_windows, stitch
 from mcm.synthetic import make_folder
 
-WINDOW = 24
-OVERLAP = 8
+WINDOW = 16
+OVERLAP = 5
 FRAMES = 3 * WINDOW
-#: Below ~500 steps at batch 32 the tiny model's frame-to-frame jitter is as large as any seam,
-#: so neither method can be told apart (measured at 150-400 steps); from 500 on it is not.
-TRAIN_STEPS = 500
+#: Shorter training leaves the tiny model's frame-to-frame jitter as large as any seam, so
+#: neither method can be told apart (measured: 150-300 steps at batch 16-32, 24-frame windows).
+TRAIN_STEPS = 400
 CAPTIONS = ["a person walks slowly", "a person walks fast with big steps"] * 8
 
 CONFIG = dict(
@@ -68,10 +68,10 @@ def loaded(tmp_path_factory):
 
 
 def _displacement(features: np.ndarray) -> np.ndarray:
-    """Joint displacement between consecutive frames, root-relative, mean over joints and samples, (T - 1,) m."""
+    """Joint displacement between consecutive frames, root-relative, mean over joints, (B, T - 1) m."""
     joints = hml263_to_joints(features)
     joints = joints - joints[:, :, :1]  # the root trajectory is integrated from velocities: smooth either way
-    return np.linalg.norm(np.diff(joints, axis=1), axis=-1).mean(axis=(0, 2))
+    return np.linalg.norm(np.diff(joints, axis=1), axis=-1).mean(axis=2)
 
 
 @pytest.mark.slow
@@ -86,17 +86,19 @@ def test_long_sample_has_no_seams_where_naive_concatenation_jumps(loaded):
     # in-painted head ends and its own frames begin.
     seams = sorted({s - 1 for s in plan.starts[1:]} | {s + OVERLAP - 1 for s in plan.starts[1:]})
     step = _displacement(long)
-    rest = np.delete(step, seams)
-    # Every boundary of the in-painted sample is within the range of the rest of the motion.
-    assert step[seams].max() <= rest.max(), (step[seams], rest.max())
+    rest = np.delete(step, seams, axis=1)
+    # Every boundary step of every in-painted sample is within the range of the rest of the motion.
+    assert step[:, seams].max() <= rest.max(), (step[:, seams].max(), rest.max())
 
     naive_seams = [WINDOW - 1, 2 * WINDOW - 1]
     naive_step = _displacement(naive)
-    naive_rest = np.delete(naive_step, naive_seams)
-    # Independent windows jump at their boundaries, well above the motion's typical step ...
-    assert naive_step[naive_seams].mean() > 1.3 * naive_rest.mean(), (naive_step[naive_seams], naive_rest.mean())
-    # ... and above the in-painted sample's boundaries.
-    assert naive_step[naive_seams].mean() > 1.3 * step[seams].mean(), (naive_step[naive_seams], step[seams])
+    naive_rest = np.delete(naive_step, naive_seams, axis=1)
+    # Independent windows jump at their boundaries, far above the motion's typical step ...
+    assert naive_step[:, naive_seams].mean() > 1.5 * naive_rest.mean(), (naive_step[:, naive_seams].mean(),
+                                                                         naive_rest.mean())
+    # ... and far above the in-painted sample's boundaries.
+    assert naive_step[:, naive_seams].mean() > 1.5 * step[:, seams].mean(), (naive_step[:, naive_seams].mean(),
+                                                                             step[:, seams].mean())
 
 
 def test_one_window_is_the_plain_sampler(loaded):

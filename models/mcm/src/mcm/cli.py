@@ -185,6 +185,7 @@ def eval_group() -> None:
 @click.option("--music", "music_dir", type=click.Path(exists=True, file_okay=False), help="AIST++ music folder (mBR0.wav ...), for BAS.")
 @click.option("--caption", help="One caption for every clip [default: each clip's first texts/ caption].")
 @click.option("--reference", type=click.Choice(["hml263", "joints60"]), default="hml263", show_default=True, help="Bank: the clips' features decoded like the samples, or the 60-FPS capture joints.")
+@click.option("--bank", type=click.Choice(["all", "evaluated"]), default="all", show_default=True, help="Bank clips: every clip of the folder (Bailando) or the evaluated clips only.")
 @click.option("--replications", default=1, show_default=True, type=int)
 @click.option("--seed", default=0, show_default=True, type=int)
 @click.option("--window", type=int, help="Frames per window [default: the config's max_frames].")
@@ -193,7 +194,7 @@ def eval_group() -> None:
 @click.option("--guidance-text", type=float)
 @click.option("--guidance-audio", type=float)
 @click.option("--device", default="cpu", show_default=True)
-def eval_aist_command(data_dir, checkpoint, ground_truth, out_dir, splits, music_dir, caption, reference, replications,
+def eval_aist_command(data_dir, checkpoint, ground_truth, out_dir, splits, music_dir, caption, reference, bank, replications,
                       seed, window, overlap, steps, guidance_text, guidance_audio, device):
     """Full-length dances for every clip of the splits, scored with FID_k/FID_g/Div_k/Div_g/BAS (Bailando)."""
     from . import __version__
@@ -217,7 +218,8 @@ def eval_aist_command(data_dir, checkpoint, ground_truth, out_dir, splits, music
                                         "steps": steps or loaded.config.ddim_steps, "sampler": loaded.config.sampler,
                                         "guidance_text": guidance_text, "guidance_audio": guidance_audio})
         report = run_eval_aist(data_dir, out_dir, sampler, splits=splits, music_dir=music_dir, caption=caption,
-                               reference=reference, replications=replications, seed=seed, provenance=provenance)
+                               reference=reference, bank=bank, replications=replications, seed=seed,
+                               provenance=provenance)
     except (ValueError, ImportError, FileNotFoundError) as error:
         raise click.ClickException(str(error)) from None
     for name, value in report["metrics"].items():

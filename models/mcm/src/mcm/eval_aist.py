@@ -19,8 +19,10 @@ Reference bank (``reference``):
 - ``"joints60"``: the converter's original 60-FPS capture joints (first 22),
   Bailando's reference; the conversion's own error enters the FIDs.
 
-The bank holds the evaluated splits' clips (the paper evaluates on the
-validation and test sets).
+Which clips the bank holds (``bank``): ``"all"`` (default, Bailando's: every
+clip of the folder, ``all.txt``) or ``"evaluated"`` (the evaluated splits' own
+clips: generated and real sets of the same music, where a perfect model scores
+FID 0).
 """
 
 from __future__ import annotations
@@ -32,6 +34,7 @@ from typing import Callable, Literal
 import numpy as np
 
 REFERENCES = ("hml263", "joints60")
+BANKS = ("all", "evaluated")
 METRICS = ("fid_k", "fid_g", "div_k", "div_g", "bas")
 #: Signature of a sampler: (clip id, audio rows (T, A), caption, frames, seed) -> (frames, 263) raw features.
 ClipSampler = Callable[[str, np.ndarray, str, int, int], np.ndarray]
@@ -125,6 +128,7 @@ def run_eval_aist(
     music_dir=None,
     caption: str | None = None,
     reference: Literal["hml263", "joints60"] = "hml263",
+    bank: Literal["all", "evaluated"] = "all",
     replications: int = 1,
     seed: int = 0,
     provenance: dict | None = None,
@@ -147,7 +151,9 @@ def run_eval_aist(
     caption : str, optional
         One caption for every clip (default: each clip's folder caption).
     reference : {"hml263", "joints60"}
-        The bank (module docstring).
+        What the bank is made of (module docstring).
+    bank : {"all", "evaluated"}
+        Which clips the bank holds (module docstring).
     replications : int
         Generations with seeds ``seed, seed + 1, ...``; every metric is
         reported as mean, std and 95 % half-width over them.
@@ -167,22 +173,27 @@ def run_eval_aist(
 
     if reference not in REFERENCES:
         raise ParameterError(f"reference must be one of {REFERENCES}, got {reference!r}")
+    if bank not in BANKS:
+        raise ParameterError(f"bank must be one of {BANKS}, got {bank!r}")
     if int(replications) < 1:
         raise ParameterError(f"replications must be >= 1, got {replications}")
     out_dir = Path(out_dir)
     clips = split_clips(data_dir, splits)
-    bank = _write_reference(data_dir, clips, reference, out_dir)
+    bank_clips = clips if bank == "evaluated" else split_clips(data_dir, ["all"])
+    features = _write_reference(data_dir, bank_clips, reference, out_dir)
     metrics = METRICS if music_dir is not None else METRICS[:4]
     runs = []
     for replication in range(int(replications)):
         folder = out_dir / f"rep_{replication:02d}"
         records = _generate_all(data_dir, clips, sampler, caption, seed + replication, folder)
-        result = evaluate_dance(folder, bank=bank, music_dir=music_dir, metrics=list(metrics), fps=20)
+        result = evaluate_dance(folder, bank=features, music_dir=music_dir, metrics=list(metrics), fps=20)
         runs.append({"seed": seed + replication, "samples": str(folder), "clips": records,
                      "summary": result["summary"], "per_sequence": result["per_sequence"]})
     report = {
         "protocol": "bailando",
         "reference": reference,
+        "bank": bank,
+        "bank_clips": bank_clips,
         "splits": list(splits),
         "clips": clips,
         "seed": int(seed),
