@@ -100,6 +100,7 @@ def train_command(data_dir, stage, config_name, init_checkpoint, out_path, steps
 @click.option("--frames", type=int, help="Frames at 20 FPS, any length [default: the whole audio, else the config's max_frames].")
 @click.option("--window", type=int, help="Frames per window of long samples [default and max: the config's max_frames].")
 @click.option("--overlap", type=int, help="Frames shared by consecutive windows, in-painted at every step [default: window // 2].")
+@click.option("--blend", type=click.Choice(["copy", "linear"]), default="copy", show_default=True, help="In-painting of the overlap: EDGE's copy, or a linear fade-out of the previous window.")
 @click.option("--num-samples", default=1, show_default=True, help="Motions per caption.")
 @click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False))
 @click.option("--sampler", type=click.Choice(["ddpm", "ddim"]), help="[default: the config's]")
@@ -110,7 +111,7 @@ def train_command(data_dir, stage, config_name, init_checkpoint, out_path, steps
 @click.option("--device", default="cpu", show_default=True)
 @click.option("--clip-weights", help="open-clip weights for a checkpoint trained with CLIP.")
 @click.option("--name", help="File stem [default: the audio file's stem, else 'sample'].")
-def sample_command(checkpoint, texts, audio, frames, window, overlap, num_samples, out_dir, sampler, steps,
+def sample_command(checkpoint, texts, audio, frames, window, overlap, blend, num_samples, out_dir, sampler, steps,
                    guidance_text, guidance_audio, seed, device, clip_weights, name):
     """Sample motions: OUT/NAME.npy (one motion) or OUT/NAME_000.npy ... (T, 263) raw features, and OUT/samples.json.
 
@@ -138,7 +139,7 @@ def sample_command(checkpoint, texts, audio, frames, window, overlap, num_sample
         motions = generate(
             loaded, captions, frames=frames, audio_rows=audio_rows, sampler=sampler, steps=steps,
             guidance_text=guidance_text, guidance_audio=guidance_audio, seed=seed, device=device,
-            window=window, overlap=overlap,
+            window=window, overlap=overlap, blend=blend,
         )
         plan = plan_windows(frames, window, overlap)
     except (ValueError, ImportError, FileNotFoundError) as error:
@@ -163,6 +164,7 @@ def sample_command(checkpoint, texts, audio, frames, window, overlap, num_sample
             "guidance_audio": loaded.config.guidance_audio if guidance_audio is None else guidance_audio,
             "window": window,
             "overlap": overlap,
+            "blend": blend,
             "windows": plan.count,
             "representation": "hml263 (raw, de-normalised with the training folder's Mean/Std)",
             "samples": records,
