@@ -61,6 +61,7 @@ def beat_folder(tmp_path_factory):
     return {"root": root, "out": out}
 
 
+@pytest.mark.slow
 def test_control_stage_on_speech_and_sampling_from_a_wav(beat_folder, tmp_path):
     out = beat_folder["out"]
     config = mcm.load_config("tiny").replace(text_encoder="hashing", hashing_dim=16, max_frames=32,

@@ -46,6 +46,7 @@ def _run(args):
     return result
 
 
+@pytest.mark.slow
 def test_tiny_model_scores_finite_and_reproducible(demo, control_checkpoint, tmp_path):
     common = ["--data", demo["data"], "--checkpoint", control_checkpoint, "--music", demo["music"],
               "--replications", "2", "--seed", "5", "--overlap", "8"]
