@@ -103,7 +103,7 @@ def _train(data_dir, weights, steps):
 def test_terms_fall_in_training(data_dir):
     # Velocities and foot speeds are m/frame, so they need large weights to matter
     # next to the x0 MSE of normalised features.
-    weights = dict(geometry_position_weight=10.0, geometry_velocity_weight=1000.0, geometry_foot_weight=1000.0)
+    weights = dict(geometry_position_weight=100.0, geometry_velocity_weight=1000.0, geometry_foot_weight=1000.0)
     start, end, losses = _train(data_dir, weights, steps=40)
     _, baseline, _ = _train(data_dir, {}, steps=40)
     assert np.mean(losses[-10:]) < 0.7 * np.mean(losses[:5])

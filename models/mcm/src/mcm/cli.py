@@ -32,8 +32,19 @@ def cli() -> None:
 @click.option("--device", default="cpu", show_default=True)
 @click.option("--seed", type=int, help="Seed [default: the config's].")
 @click.option("--allow-missing-text", is_flag=True, help="Clips without texts/{id}.txt get an empty caption.")
-def train_command(data_dir, stage, config_name, init_checkpoint, out_path, steps, batch_size, text_encoder, clip_weights, device, seed, allow_missing_text):
-    """Train one stage and write a checkpoint."""
+@click.option("--single-branch", is_flag=True, help="Control stage ablation: train the main branch with the audio projection at its input, no control branch.")
+@click.option("--precision", type=click.Choice(["fp32", "bf16", "fp16"]), help="Autocast precision [default: the config's].")
+@click.option("--grad-accum", type=int, help="Micro-batches per optimiser step (the batch size stays the global batch).")
+@click.option("--save-every", type=int, help="Write the checkpoint every N steps [default: the config's].")
+@click.option("--resume", type=click.Path(exists=True, dir_okay=False), help="Continue a run from its checkpoint (weights, optimiser, data order); --steps is the total.")
+@click.option("--log", "log_path", type=click.Path(dir_okay=False), help="JSON-lines training log [default: OUT with .jsonl].")
+def train_command(data_dir, stage, config_name, init_checkpoint, out_path, steps, batch_size, text_encoder, clip_weights,
+                  device, seed, allow_missing_text, single_branch, precision, grad_accum, save_every, resume, log_path):
+    """Train one stage and write a checkpoint.
+
+    Several GPUs: `torchrun --nproc_per_node N -m mcm.cli train ...` (DDP; the
+    batch size is the global batch, split over the processes).
+    """
     from .config import load_config
     from .text import get_text_encoder
     from .train import train
@@ -46,7 +57,13 @@ def train_command(data_dir, stage, config_name, init_checkpoint, out_path, steps
         config = config.replace(text_encoder=text_encoder)
     if batch_size:
         config = config.replace(batch_size_text=batch_size, batch_size_control=batch_size)
-    if stage == "control" and not init_checkpoint:
+    changes = {"precision": precision, "grad_accum": grad_accum, "save_every": save_every}
+    config = config.replace(**{key: value for key, value in changes.items() if value is not None})
+    if single_branch:
+        if stage != "control":
+            raise click.ClickException("--single-branch is a control-stage option")
+        config = config.replace(single_branch=True)
+    if stage == "control" and not init_checkpoint and not resume:
         raise click.ClickException("--stage control needs --init <text-stage checkpoint>")
     encoder = None
     if stage == "text" and config.text_encoder == "clip":
@@ -65,9 +82,13 @@ def train_command(data_dir, stage, config_name, init_checkpoint, out_path, steps
             seed=seed,
             log=_echo,
             allow_missing_text=allow_missing_text,
+            resume=resume,
+            log_path=log_path or out_path.with_suffix(".jsonl"),
         )
     except (ValueError, ImportError, FileNotFoundError) as error:
         raise click.ClickException(str(error)) from None
+    if result.trainer.rank != 0:
+        return
     first, last = result.losses[0], sum(result.losses[-10:]) / len(result.losses[-10:])
     _echo(f"wrote {result.checkpoint} ({len(result.losses)} steps, loss {first:.4f} -> {last:.4f})")
 
@@ -76,7 +97,10 @@ def train_command(data_dir, stage, config_name, init_checkpoint, out_path, steps
 @click.option("--checkpoint", required=True, type=click.Path(exists=True, dir_okay=False))
 @click.option("--text", "texts", multiple=True, required=True, help="Caption; repeat for several.")
 @click.option("--audio", type=click.Path(exists=True, dir_okay=False), help="Audio: FILE.wav (motionkit's 35-d recipe) or FEATS.npy (T, A) rows at 20 FPS.")
-@click.option("--frames", type=int, help="Frames at 20 FPS [default: the audio's length or the config's max].")
+@click.option("--frames", type=int, help="Frames at 20 FPS, any length [default: the whole audio, else the config's max_frames].")
+@click.option("--window", type=int, help="Frames per window of long samples [default and max: the config's max_frames].")
+@click.option("--overlap", type=int, help="Frames shared by consecutive windows, in-painted at every step [default: window // 2].")
+@click.option("--blend", type=click.Choice(["copy", "linear"]), default="copy", show_default=True, help="In-painting of the overlap: EDGE's copy, or a linear fade-out of the previous window.")
 @click.option("--num-samples", default=1, show_default=True, help="Motions per caption.")
 @click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False))
 @click.option("--sampler", type=click.Choice(["ddpm", "ddim"]), help="[default: the config's]")
@@ -87,16 +111,20 @@ def train_command(data_dir, stage, config_name, init_checkpoint, out_path, steps
 @click.option("--device", default="cpu", show_default=True)
 @click.option("--clip-weights", help="open-clip weights for a checkpoint trained with CLIP.")
 @click.option("--name", help="File stem [default: the audio file's stem, else 'sample'].")
-def sample_command(checkpoint, texts, audio, frames, num_samples, out_dir, sampler, steps, guidance_text, guidance_audio, seed, device, clip_weights, name):
+def sample_command(checkpoint, texts, audio, frames, window, overlap, blend, num_samples, out_dir, sampler, steps,
+                   guidance_text, guidance_audio, seed, device, clip_weights, name):
     """Sample motions: OUT/NAME.npy (one motion) or OUT/NAME_000.npy ... (T, 263) raw features, and OUT/samples.json.
 
     With audio, NAME defaults to the audio file's stem, so that an AIST++ clip or
-    music id in it lets `motionkit eval --music DIR` find the music.
+    music id in it lets `motionkit eval --music DIR` find the music.  Motions
+    longer than the window are sampled as overlapping windows (EDGE); the cost
+    is steps x windows network evaluations.
     """
     import numpy as np
     from motionkit.io import save_json, save_npy
 
     from .checkpoint import load_checkpoint
+    from .longform import plan_windows
     from .sample import generate, load_audio_rows
 
     options = {"pretrained": clip_weights} if clip_weights else {}
@@ -104,14 +132,16 @@ def sample_command(checkpoint, texts, audio, frames, num_samples, out_dir, sampl
         loaded = load_checkpoint(checkpoint, device=device, **options)
         audio_rows = load_audio_rows(audio) if audio else None
         if frames is None:
-            frames = loaded.config.max_frames
-            if audio_rows is not None:
-                frames = min(frames, audio_rows.shape[0])
+            frames = loaded.config.max_frames if audio_rows is None else audio_rows.shape[0]
         captions = [text for text in texts for _ in range(num_samples)]
+        window = window or loaded.config.max_frames
+        overlap = window // 2 if overlap is None else overlap
         motions = generate(
             loaded, captions, frames=frames, audio_rows=audio_rows, sampler=sampler, steps=steps,
             guidance_text=guidance_text, guidance_audio=guidance_audio, seed=seed, device=device,
+            window=window, overlap=overlap, blend=blend,
         )
+        plan = plan_windows(frames, window, overlap)
     except (ValueError, ImportError, FileNotFoundError) as error:
         raise click.ClickException(str(error)) from None
     if not np.all(np.isfinite(motions)):
@@ -130,11 +160,114 @@ def sample_command(checkpoint, texts, audio, frames, num_samples, out_dir, sampl
             "audio": None if audio is None else str(audio),
             "seed": seed,
             "fps": 20,
+            "guidance_text": loaded.config.guidance_text if guidance_text is None else guidance_text,
+            "guidance_audio": loaded.config.guidance_audio if guidance_audio is None else guidance_audio,
+            "window": window,
+            "overlap": overlap,
+            "blend": blend,
+            "windows": plan.count,
             "representation": "hml263 (raw, de-normalised with the training folder's Mean/Std)",
             "samples": records,
         },
     )
     _echo(f"wrote {len(records)} motions of {frames} frames to {out_dir}")
+
+
+@cli.group("eval")
+def eval_group() -> None:
+    """The paper's evaluations: music-to-dance on AIST++ (aist) and text-to-motion (t2m)."""
+
+
+@eval_group.command("aist")
+@click.option("--data", "data_dir", required=True, type=click.Path(exists=True, file_okay=False), help="Converted AIST++ folder.")
+@click.option("--checkpoint", type=click.Path(exists=True, dir_okay=False), help="Control (or text) checkpoint.")
+@click.option("--ground-truth", is_flag=True, help="Score the clips' own features instead of a model (the protocol's floor).")
+@click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False), help="Samples and eval_aist.json go here.")
+@click.option("--split", "splits", multiple=True, default=("val", "test"), show_default=True, help="Split list(s) to evaluate; repeat.")
+@click.option("--music", "music_dir", type=click.Path(exists=True, file_okay=False), help="AIST++ music folder (mBR0.wav ...), for BAS.")
+@click.option("--caption", help="One caption for every clip [default: each clip's first texts/ caption].")
+@click.option("--reference", type=click.Choice(["hml263", "joints60"]), default="hml263", show_default=True, help="Bank: the clips' features decoded like the samples, or the 60-FPS capture joints.")
+@click.option("--bank", type=click.Choice(["all", "evaluated"]), default="all", show_default=True, help="Bank clips: every clip of the folder (Bailando) or the evaluated clips only.")
+@click.option("--replications", default=1, show_default=True, type=int)
+@click.option("--seed", default=0, show_default=True, type=int)
+@click.option("--window", type=int, help="Frames per window [default: the config's max_frames].")
+@click.option("--overlap", type=int, help="Frames shared by consecutive windows [default: window // 2].")
+@click.option("--steps", type=int, help="DDIM steps [default: the config's].")
+@click.option("--guidance-text", type=float)
+@click.option("--guidance-audio", type=float)
+@click.option("--device", default="cpu", show_default=True)
+def eval_aist_command(data_dir, checkpoint, ground_truth, out_dir, splits, music_dir, caption, reference, bank, replications,
+                      seed, window, overlap, steps, guidance_text, guidance_audio, device):
+    """Full-length dances for every clip of the splits, scored with FID_k/FID_g/Div_k/Div_g/BAS (Bailando)."""
+    from . import __version__
+    from .eval_aist import checkpoint_sampler, ground_truth_sampler, run_eval_aist
+
+    if bool(checkpoint) == bool(ground_truth):
+        raise click.ClickException("give exactly one of --checkpoint and --ground-truth")
+    provenance = {"mcm_version": __version__, "command": "mcm eval aist"}
+    try:
+        if ground_truth:
+            sampler = ground_truth_sampler(data_dir)
+            provenance.update(checkpoint=None, model="ground truth (the clips' own features)")
+        else:
+            from .checkpoint import load_checkpoint
+
+            loaded = load_checkpoint(checkpoint, device=device)
+            sampler = checkpoint_sampler(loaded, window=window, overlap=overlap, steps=steps,
+                                         guidance_text=guidance_text, guidance_audio=guidance_audio, device=device)
+            provenance.update(checkpoint=str(checkpoint), stage=loaded.meta["stage"], config=loaded.config.to_dict(),
+                              sampling={"window": window or loaded.config.max_frames, "overlap": overlap,
+                                        "steps": steps or loaded.config.ddim_steps, "sampler": loaded.config.sampler,
+                                        "guidance_text": guidance_text, "guidance_audio": guidance_audio})
+        report = run_eval_aist(data_dir, out_dir, sampler, splits=splits, music_dir=music_dir, caption=caption,
+                               reference=reference, bank=bank, replications=replications, seed=seed,
+                               provenance=provenance)
+    except (ValueError, ImportError, FileNotFoundError) as error:
+        raise click.ClickException(str(error)) from None
+    for name, value in report["metrics"].items():
+        _echo(f"{name}: {value['mean']:.4f} +- {value['ci95']:.4f}")
+    _echo(f"wrote {Path(out_dir) / 'eval_aist.json'}")
+
+
+@eval_group.command("t2m")
+@click.option("--data", "data_dir", required=True, type=click.Path(exists=True, file_okay=False), help="HumanML3D-style folder (texts/ with word/POS tokens, test.txt).")
+@click.option("--checkpoint", required=True, type=click.Path(exists=True, dir_okay=False))
+@click.option("--evaluator", required=True, type=click.Path(exists=True), help="T2M evaluator: text_mot_match/model/finest.tar (or its checkpoints/t2m folder).")
+@click.option("--evaluator-meta", required=True, type=click.Path(exists=True, file_okay=False), help="Folder with the evaluator's mean.npy / std.npy (Comp_v6_KLD01/meta).")
+@click.option("--glove", required=True, type=click.Path(exists=True, file_okay=False), help="Folder with our_vab_data.npy / _words.pkl / _idx.pkl (official download only: pickles).")
+@click.option("--out", "out_path", required=True, type=click.Path(dir_okay=False), help="Report JSON.")
+@click.option("--split", default="test", show_default=True)
+@click.option("--replications", default=20, show_default=True, type=int)
+@click.option("--seed", default=0, show_default=True, type=int)
+@click.option("--mm-captions", default=0, show_default=True, type=int, help="MultiModality captions (protocol: 100); 0 leaves it out.")
+@click.option("--mm-repeats", default=30, show_default=True, type=int, help="Generations per MultiModality caption.")
+@click.option("--steps", type=int, help="DDIM steps [default: the config's].")
+@click.option("--guidance-text", type=float)
+@click.option("--device", default="cpu", show_default=True)
+def eval_t2m_command(data_dir, checkpoint, evaluator, evaluator_meta, glove, out_path, split, replications, seed,
+                     mm_captions, mm_repeats, steps, guidance_text, device):
+    """Text-to-motion metrics (R-precision, FID, MM Dist, Diversity, MModality) with 95 % intervals."""
+    from motionkit.t2m import load_evaluator, load_word_vectors
+
+    from . import __version__
+    from .checkpoint import load_checkpoint
+    from .eval_t2m import checkpoint_text_sampler, run_eval_t2m
+
+    try:
+        loaded = load_checkpoint(checkpoint, device=device)
+        meta = Path(evaluator_meta)
+        t2m = load_evaluator(evaluator, mean=meta / "mean.npy", std=meta / "std.npy", device=device)
+        sampler = checkpoint_text_sampler(loaded, steps=steps, guidance_text=guidance_text, device=device)
+        report = run_eval_t2m(
+            data_dir, sampler, t2m, load_word_vectors(glove), split=split, replications=replications, seed=seed,
+            mm_captions=mm_captions, mm_repeats=mm_repeats, out_path=out_path,
+            provenance={"checkpoint": str(checkpoint), "config": loaded.config.to_dict(),
+                        "mcm_version": __version__, "command": "mcm eval t2m"},
+        )
+    except (ValueError, ImportError, FileNotFoundError) as error:
+        raise click.ClickException(str(error)) from None
+    click.echo(report["table"])
+    _echo(f"wrote {out_path}")
 
 
 def main(argv=None) -> None:
