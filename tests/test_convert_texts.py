@@ -81,9 +81,9 @@ def test_utf16_files_and_errors(tmp_path):
     path = tmp_path / "a.TextGrid"
     path.write_bytes(SHORT.replace("there", "café").encode("utf-16"))
     assert transcript(read_textgrid(path)) == 'say "hi" café'
-    with pytest.raises(TextGridError):
+    with pytest.raises(TextGridError, match="not a TextGrid"):
         parse_textgrid("hello")
-    with pytest.raises(TextGridError):
+    with pytest.raises(TextGridError, match="truncated or malformed TextGrid"):
         parse_textgrid(SHORT[: len(SHORT) // 2])
 
 

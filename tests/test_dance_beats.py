@@ -118,26 +118,31 @@ def test_bas_empty_sets():
 
 
 @pytest.mark.parametrize(
-    "call",
+    "call, message",
     [
-        lambda: beat_align_score([1, 2], [1], variant="edge"),
-        lambda: beat_align_score([1, 2], [1], sigma=0),
-        lambda: beat_align_score(np.zeros((2, 2)), [1]),
-        lambda: kinematic_beats(np.zeros((10, 24, 3)), variant="x"),
-        lambda: kinematic_beats(np.zeros((10, 24, 3)), order=0),
-        lambda: music_beats(np.zeros((2, 1000)), sr=30720),
-        lambda: aist_music_tempo("gBR_sBM_cAll_d04_xx_ch01"),
+        (lambda: beat_align_score([1, 2], [1], variant="edge"), "variant must be one of"),
+        (lambda: beat_align_score([1, 2], [1], sigma=0), "sigma must be a positive number"),
+        (lambda: beat_align_score(np.zeros((2, 2)), [1]), r"1-d array .* got shape \(2, 2\)"),
+        (lambda: kinematic_beats(np.zeros((10, 24, 3)), variant="x"), "variant must be one of"),
+        (lambda: kinematic_beats(np.zeros((10, 24, 3)), order=0), "order must be an integer >= 1, got 0"),
+        (lambda: kinematic_beats(np.zeros((10, 24, 3)), order=True), "order must be an integer >= 1, got True"),
+        (lambda: music_beats(np.zeros((2, 1000)), sr=30720), r"mono signal .* got shape \(2, 1000\)"),
+        (lambda: aist_music_tempo("gBR_sBM_cAll_d04_xx_ch01"), "cannot find an AIST\\+\\+ music id"),
     ],
 )
-def test_bad_input_raises_parameter_error(call):
-    with pytest.raises(ParameterError):
+def test_bad_input_raises_parameter_error(call, message):
+    with pytest.raises(ParameterError, match=message):
         call()
 
 
-def test_aist_music_tempo_from_names():
-    assert aist_music_tempo("mBR0") == 80
-    assert aist_music_tempo("gBR_sBM_cAll_d04_mBR5_ch01") == 130
-    assert aist_music_tempo("mHO3.wav") == 125
+def test_aist_music_tempo_from_names(test_data_dir):
+    # Expected values from the published AIST tempo table (tests/data/aist_tempo), not from the rule.
+    import json
+
+    table = json.loads((test_data_dir / "aist_tempo" / "music_id_tempo.json").read_text())
+    assert aist_music_tempo("mBR0") == table["mBR0"]
+    assert aist_music_tempo("gBR_sBM_cAll_d04_mBR5_ch01") == table["mBR5"]
+    assert aist_music_tempo("mHO3.wav") == table["mHO3"]
 
 
 @pytest.mark.parametrize("seed, bpm", [(0, 100.0), (1, 132.0)])

@@ -313,8 +313,6 @@ def test_reader_on_motionkit_demo_output(tmp_path):
     from motionkit_cli.main import cli
 
     result = click_testing.CliRunner().invoke(cli, ["demo", "--workdir", str(tmp_path), "-n", "4", "-j", "1"])
-    if result.exit_code != 0 and "not implemented" in result.output:
-        pytest.skip("motionkit demo is not available yet")
     assert result.exit_code == 0, result.output
     root = tmp_path / "out"
     folder = ConvertedFolder(root)

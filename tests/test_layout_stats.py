@@ -9,12 +9,24 @@ from motionkit import ParameterError
 from motionkit.features import HML263_DIM, HML263_LAYOUT, mean_std, split_hml263
 
 
-def test_layout_tiles_the_263_channels_in_order():
+def test_layout_groups_hold_what_the_released_data_holds(humanml3d_dir):
+    """Each named group of a released HumanML3D clip against its released joints (independent data)."""
     edges = [(group.start, group.stop) for group in HML263_LAYOUT.values()]
-    assert edges[0][0] == 0 and edges[-1][1] == HML263_DIM == 263
+    assert edges[0][0] == 0 and edges[-1][1] == HML263_DIM
     assert all(stop == next_start for (_, stop), (next_start, _) in zip(edges, edges[1:]))
-    # 8 + 9 (J - 1) + 3 J for J = 22 (ecosystem notes, B1.4)
-    assert HML263_DIM == 8 + 9 * 21 + 3 * 22
+    features = np.load(humanml3d_dir / "new_joint_vecs" / "012314.npy")
+    joints = np.load(humanml3d_dir / "new_joints" / "012314.npy")[: len(features)]
+    assert features.shape[1] == HML263_DIM
+    # Root height is the root's y; the root-relative positions keep y and the horizontal distance to the root.
+    np.testing.assert_array_equal(features[:, HML263_LAYOUT["root_height"]][:, 0], joints[:, 0, 1])
+    ric = features[:, HML263_LAYOUT["ric_positions"]].reshape(len(features), 21, 3)
+    np.testing.assert_array_equal(ric[..., 1], joints[:, 1:, 1])
+    horizontal = np.linalg.norm(joints[:, 1:, [0, 2]] - joints[:, :1, [0, 2]], axis=-1)
+    np.testing.assert_allclose(np.linalg.norm(ric[..., [0, 2]], axis=-1), horizontal, atol=1e-6)
+    # Foot contacts are binary; 6D rotations are two unit columns.
+    assert set(np.unique(features[:, HML263_LAYOUT["foot_contacts"]])) == {0.0, 1.0}
+    rot6d = features[:, HML263_LAYOUT["rotations_6d"]].reshape(len(features), 21, 6)
+    np.testing.assert_allclose(np.linalg.norm(rot6d[..., :3], axis=-1), 1.0, atol=1e-5)
 
 
 def test_split_hml263_shapes_and_views(rng):

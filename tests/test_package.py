@@ -11,8 +11,15 @@ def test_import_is_light():
     assert out.stdout.split() == ["False", "False"]
 
 
-def test_version_string():
-    assert motionkit.__version__.count(".") == 2
+def test_version_is_the_installed_distribution_version():
+    # The one version: what pyproject.toml declares, as installed, equals motionkit.__version__.
+    from importlib.metadata import version
+    from pathlib import Path
+
+    pyproject = (Path(__file__).resolve().parents[1] / "pyproject.toml").read_text()
+    declared = next(line.split("=", 1)[1].strip().strip('"') for line in pyproject.splitlines()
+                    if line.startswith("version ="))
+    assert motionkit.__version__ == declared == version("motionkit")
 
 
 def test_ci_runs_the_readme_test_command():

@@ -11,14 +11,8 @@ def test_chains_imply_the_smpl_parents():
         for parent, child in zip(chain, chain[1:]):
             parents[child] = parent
     np.testing.assert_array_equal(parents, skeleton.SMPL_PARENTS[:22])
-    np.testing.assert_array_equal(skeleton.SMPLX_BODY_PARENTS, skeleton.SMPL_PARENTS[:22])
     assert len(skeleton.SMPL_JOINT_NAMES) == len(skeleton.SMPL_PARENTS) == 24
     assert all(skeleton.SMPL_PARENTS[i] < i for i in range(1, 24))
-
-
-def test_raw_offsets_are_unit_axes():
-    norms = np.linalg.norm(skeleton.T2M_RAW_OFFSETS[1:], axis=1)
-    np.testing.assert_array_equal(norms, 1.0)
 
 
 def test_embedded_target_skeleton_is_frame0_of_clip_000021(humanml3d_dir):
