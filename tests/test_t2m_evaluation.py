@@ -13,6 +13,20 @@ from motionkit.metrics import diversity, multimodality
 from motionkit.report import render
 
 
+def sampled_diversity(activation, times, generator):
+    """text-to-motion utils/metrics.py::calculate_diversity, written out here (not motionkit's function)."""
+    first = generator.choice(activation.shape[0], times, replace=False)
+    second = generator.choice(activation.shape[0], times, replace=False)
+    return np.sqrt(((activation[first] - activation[second]) ** 2).sum(axis=1)).mean()
+
+
+def sampled_multimodality(activation, times, generator):
+    """text-to-motion utils/metrics.py::calculate_multimodality, written out here."""
+    first = generator.choice(activation.shape[1], times, replace=False)
+    second = generator.choice(activation.shape[1], times, replace=False)
+    return np.sqrt(((activation[:, first] - activation[:, second]) ** 2).sum(axis=2)).mean()
+
+
 @pytest.fixture(scope="module")
 def ref(test_data_dir):
     with np.load(test_data_dir / "t2m" / "metrics_reference.npz") as data:
@@ -53,8 +67,9 @@ def test_default_metrics_and_draw_order(embeddings):
     # One generator, draws in the documented order: permutation, diversity, MM.
     generator = np.random.default_rng(4)
     generator.permutation(340)
-    assert summary["diversity"] == diversity(embeddings["motion"], n_pairs=300, rng=generator)
-    assert summary["multimodality"] == multimodality(embeddings["mm_motion"], n_pairs=10, rng=generator)
+    assert summary["diversity"] == pytest.approx(sampled_diversity(embeddings["motion"], 300, generator), rel=1e-12)
+    assert summary["multimodality"] == pytest.approx(
+        sampled_multimodality(embeddings["mm_motion"], 10, generator), rel=1e-12)
     assert evaluate_embeddings(embeddings, seed=4) == result  # reproducible
 
 
@@ -74,8 +89,8 @@ def test_replications_give_mean_and_interval(embeddings):
     values = []
     for _ in range(5):
         generator.permutation(340)
-        values.append(diversity(embeddings["motion"], n_pairs=300, rng=generator))
-        multimodality(embeddings["mm_motion"], n_pairs=10, rng=generator)
+        values.append(sampled_diversity(embeddings["motion"], 300, generator))
+        sampled_multimodality(embeddings["mm_motion"], 10, generator)
     assert summary["diversity"] == pytest.approx(np.mean(values))
     assert summary["diversity_ci95"] == pytest.approx(1.96 * np.std(values) / np.sqrt(5))
     assert result["info"]["replications"] == 5
