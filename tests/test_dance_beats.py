@@ -9,6 +9,7 @@ import pytest
 
 from motionkit import ParameterError
 from motionkit.features import aist_music_tempo, kinematic_beats, music_beats
+from motionkit.synthetic import burst_track
 from motionkit.metrics import beat_align_score
 
 CLIPS = ["motion0", "motion1", "motion2", "bounce"]
@@ -23,22 +24,8 @@ def ref(test_data_dir):
     return data
 
 
-def click_track(seed=0, bpm=100.0, seconds=8.0, sr=30720, offset_s=0.25):
-    """Seeded synthetic music: decaying noise bursts on every beat over a quiet noise floor.
-
-    The same code generated the audio whose reference beats are stored in beats.npz.
-    """
-    rng = np.random.default_rng(seed)
-    n = int(seconds * sr)
-    audio = 0.01 * rng.standard_normal(n)
-    period = 60.0 / bpm
-    burst_len = int(0.08 * sr)
-    envelope = np.exp(-np.arange(burst_len) / (0.015 * sr))
-    tone = np.sin(2 * np.pi * 60.0 * np.arange(burst_len) / sr)
-    for onset in np.arange(offset_s, seconds - 0.1, period):
-        start = int(round(onset * sr))
-        audio[start : start + burst_len] += envelope * (0.6 * tone + 0.4 * rng.standard_normal(burst_len))
-    return audio.astype(np.float32)
+# The generator of the stored beat references (kept under this name: other tests import it from here).
+click_track = burst_track
 
 
 @pytest.mark.parametrize("clip", CLIPS)
