@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import sys
-from concurrent.futures import ProcessPoolExecutor
 from functools import partial
 from pathlib import Path
 
@@ -11,14 +10,15 @@ import click
 import numpy as np
 
 from motionkit.features import VARIANTS, hml263_to_joints, joints_to_hml263, resample
-from motionkit.features.batch import default_jobs
+from motionkit.folder_layout import HML_FPS
 from motionkit.io import load_npy, save_npy
+from motionkit.util import default_jobs
 
 
 def _to_hml263(path: Path, *, variant: str, feet_threshold: float, input_fps: float) -> np.ndarray:
     joints = load_npy(path)
-    if input_fps != 20.0:
-        joints = resample(joints, input_fps, 20.0)
+    if input_fps != HML_FPS:
+        joints = resample(joints, input_fps, HML_FPS)
     return joints_to_hml263(joints, variant=variant, feet_threshold=feet_threshold)
 
 
@@ -26,7 +26,7 @@ def _to_joints(path: Path, *, variant: str) -> np.ndarray:
     return hml263_to_joints(load_npy(path), variant=variant)
 
 
-def _job(task, function):
+def _job(function, task):
     source, target = task
     try:
         save_npy(target, function(source))
@@ -46,23 +46,18 @@ def _map_folder(in_dir: str, out_dir: str, function, *, jobs: int, overwrite: bo
     pending = [t for t in tasks if overwrite or not t[1].exists()]
     skipped = len(tasks) - len(pending)
     target_dir.mkdir(parents=True, exist_ok=True)
+    from motionkit.convert.pool import WorkerCrash, map_jobs
+
+    def progress(total, label):
+        return click.progressbar(length=total, label=label, file=sys.stderr)
+
+    results = map_jobs(_job, pending, state=function, jobs=jobs, progress=progress, label="converting")
     failures = []
-    work = partial(_job, function=function)
-    with click.progressbar(length=len(pending), label="converting", file=sys.stderr) as bar:
-        if jobs <= 1 or len(pending) <= 1:
-            results = map(work, pending)
-            executor = None
-        else:
-            executor = ProcessPoolExecutor(max_workers=jobs)
-            results = executor.map(work, pending, chunksize=4)
-        try:
-            for name, error in results:
-                if error:
-                    failures.append((name, error))
-                bar.update(1)
-        finally:
-            if executor is not None:
-                executor.shutdown()
+    for (source, _), result in zip(pending, results):
+        if isinstance(result, WorkerCrash):
+            failures.append((source.name, result.message))
+        elif result[1]:
+            failures.append(result)
     done = len(pending) - len(failures)
     click.echo(f"{done} converted, {skipped} already done (use --overwrite to redo), {len(failures)} failed", err=True)
     for name, error in failures:

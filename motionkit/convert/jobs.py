@@ -30,7 +30,7 @@ from .dataset import Clip, InputError
 from ..data.folder import npy_frames
 from .staging import ClipFiles
 
-__all__ = ["RunState", "ClipResult", "TrackResult", "clip_job", "track_job", "resample_method"]
+__all__ = ["RunState", "ClipResult", "TrackResult", "clip_job", "track_job"]
 
 
 @dataclass(frozen=True)
@@ -71,14 +71,6 @@ def format_error(error: BaseException) -> str:
     if isinstance(error, MotionkitError):
         return text or type(error).__name__
     return f"{type(error).__name__}: {text}" if text else type(error).__name__
-
-
-def resample_method(option: str, fps_in: float, fps_out: float) -> str:
-    """``--resample auto``: stride for an integer ratio >= 1, linear interpolation otherwise."""
-    if option != "auto":
-        return option
-    ratio = fps_in / fps_out
-    return "stride" if abs(ratio - round(ratio)) < 1e-9 and round(ratio) >= 1 else "linear"
 
 
 @functools.lru_cache(maxsize=None)
@@ -160,8 +152,8 @@ def _features(state: RunState, joints: np.ndarray, fps_in: float):
     joints = np.asarray(joints, dtype=np.float64)
     if joints.ndim != 3 or joints.shape[1] < 22 or joints.shape[2] != 3:
         raise InputError(f"the loader produced joints of shape {joints.shape}")
-    method = resample_method(state.resample, fps_in, state.fps)
-    joints_20 = resample(joints[:, :22], fps_in, state.fps, method=method)
+    # ``--resample auto`` is resample's own "auto" (stride for an integer ratio, else linear).
+    joints_20 = resample(joints[:, :22], fps_in, state.fps, method=state.resample)
     if len(joints_20) < 2:
         raise InputError(
             f"too short: {len(joints)} frames at {fps_in:g} FPS give {len(joints_20)} frame at {state.fps:g} FPS "

@@ -25,6 +25,8 @@ from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from typing import Callable
 
+from ..util import default_jobs  # noqa: F401  (re-exported: the one default)
+
 __all__ = ["map_jobs", "WorkerCrash", "single_thread_blas", "default_jobs"]
 
 # State of a worker process, set once by its initializer (only ever in a child process).
@@ -36,11 +38,6 @@ class WorkerCrash:
     """Result of an item whose worker process died (crash, signal, out of memory)."""
 
     message: str
-
-
-def default_jobs() -> int:
-    """Worker processes used when ``--jobs`` is not given: every CPU core."""
-    return max(1, os.cpu_count() or 1)
 
 
 def single_thread_blas():

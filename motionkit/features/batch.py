@@ -2,21 +2,13 @@
 
 from __future__ import annotations
 
-import os
 from concurrent.futures import ProcessPoolExecutor
 from functools import partial
 
 import numpy as np
 
+from ..util import default_jobs
 from .humanml3d import joints_to_hml263
-
-
-def default_jobs() -> int:
-    """Number of worker processes: the CPUs this process may run on."""
-    try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except AttributeError:  # pragma: no cover - not Linux
-        return max(1, os.cpu_count() or 1)
 
 
 def batch_joints_to_hml263(sequences, *, jobs: int | None = None, chunksize: int = 8, **options) -> list:
