@@ -10,7 +10,7 @@ explicit :class:`numpy.random.Generator`.  See ``docs/data_reader.md``.
 from .captions import Caption, parse_caption_line, read_captions
 from .folder import HML_FPS, ConvertedFolder
 from .normalization import FEAT_BIAS_SLICES, denormalize, normalize, training_std
-from .windows import MotionWindows, audio_mean_std
+from .windows import MotionWindows, Window, WindowBatch, audio_mean_std
 
 __all__ = [
     "Caption",
@@ -18,6 +18,8 @@ __all__ = [
     "FEAT_BIAS_SLICES",
     "HML_FPS",
     "MotionWindows",
+    "Window",
+    "WindowBatch",
     "audio_mean_std",
     "denormalize",
     "normalize",

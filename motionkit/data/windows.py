@@ -9,7 +9,8 @@ passed to each call, so a seed fixes every batch.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -18,6 +19,71 @@ from ..util import valid_int
 from .captions import Caption
 from .folder import ConvertedFolder
 from .normalization import N_FEATURES, training_std
+
+
+class _FieldsAsMapping(Mapping):
+    """Read a dataclass's fields as ``obj["name"]`` too (the reader's results were dicts before)."""
+
+    def __getitem__(self, key):
+        if key not in self._names():
+            raise KeyError(key)
+        return getattr(self, key)
+
+    def __iter__(self):
+        return iter(self._names())
+
+    def __len__(self) -> int:
+        return len(self._names())
+
+    def _names(self) -> tuple:
+        return tuple(f.name for f in fields(self))
+
+
+@dataclass(frozen=True, eq=False)
+class Window(_FieldsAsMapping):
+    """One random window of a clip (:meth:`MotionWindows.item`).
+
+    Attributes
+    ----------
+    motion : np.ndarray, shape (max_frames, 263), float32
+        Normalised features, zero-padded after ``length`` frames.
+    mask : np.ndarray, shape (max_frames,), bool
+        True on the ``length`` valid frames.
+    length, start : np.int64
+        Valid frames and the window's first frame in the clip.
+    audio : np.ndarray, shape (max_frames, A), float32, or None
+    caption : str
+    tokens : list of str
+    id : str
+    """
+
+    motion: np.ndarray
+    mask: np.ndarray
+    length: np.int64
+    start: np.int64
+    audio: np.ndarray | None
+    caption: str
+    tokens: list
+    id: str
+
+
+@dataclass(frozen=True, eq=False)
+class WindowBatch(_FieldsAsMapping):
+    """A padded batch of windows (:meth:`MotionWindows.batch`): the fields of :class:`Window`, stacked.
+
+    ``motion`` (B, max_frames, 263), ``mask`` (B, max_frames), ``length`` /
+    ``start`` (B,) int64, ``audio`` (B, max_frames, A) or None, and lists of
+    ``caption``, ``tokens`` and ``id``.
+    """
+
+    motion: np.ndarray
+    mask: np.ndarray
+    length: np.ndarray
+    start: np.ndarray
+    audio: np.ndarray | None
+    caption: list
+    tokens: list
+    id: list
 
 
 @dataclass(frozen=True)
@@ -280,7 +346,7 @@ class MotionWindows:
             f"max_frames={self.max_frames}, audio_dim={self.audio_dim})"
         )
 
-    def item(self, index: int, rng: np.random.Generator) -> dict:
+    def item(self, index: int, rng: np.random.Generator) -> Window:
         """One random window of clip ``index``; same keys as :meth:`batch`, without the batch axis."""
         rng = _valid_generator(rng)
         if not 0 <= int(index) < len(self._clips):
@@ -312,18 +378,10 @@ class MotionWindows:
                 audio_window = (audio_window - self.audio_stats[0]) / self.audio_stats[1]
             audio = np.zeros((self.max_frames, self.audio_dim), dtype=np.float32)
             audio[:length] = audio_window
-        return {
-            "motion": motion,
-            "mask": mask,
-            "length": np.int64(length),
-            "start": np.int64(start),
-            "audio": audio,
-            "caption": caption.text,
-            "tokens": list(caption.tokens),
-            "id": clip.clip_id,
-        }
+        return Window(motion=motion, mask=mask, length=np.int64(length), start=np.int64(start), audio=audio,
+                      caption=caption.text, tokens=list(caption.tokens), id=clip.clip_id)
 
-    def batch(self, indices, rng: np.random.Generator) -> dict:
+    def batch(self, indices, rng: np.random.Generator) -> WindowBatch:
         """Stack random windows of the clips ``indices`` into one padded batch.
 
         Parameters
@@ -335,25 +393,25 @@ class MotionWindows:
 
         Returns
         -------
-        dict
-            See the class notes.
+        WindowBatch
+            See the class notes (fields also readable as ``batch["motion"]``).
         """
         rng = _valid_generator(rng)
         items = [self.item(int(index), rng) for index in np.asarray(indices).reshape(-1)]
         if not items:
             raise ParameterError("a batch needs at least one index")
-        return {
-            "motion": np.stack([item["motion"] for item in items]),
-            "mask": np.stack([item["mask"] for item in items]),
-            "length": np.array([item["length"] for item in items], dtype=np.int64),
-            "start": np.array([item["start"] for item in items], dtype=np.int64),
-            "audio": np.stack([item["audio"] for item in items]) if self.with_audio else None,
-            "caption": [item["caption"] for item in items],
-            "tokens": [item["tokens"] for item in items],
-            "id": [item["id"] for item in items],
-        }
+        return WindowBatch(
+            motion=np.stack([item.motion for item in items]),
+            mask=np.stack([item.mask for item in items]),
+            length=np.array([item.length for item in items], dtype=np.int64),
+            start=np.array([item.start for item in items], dtype=np.int64),
+            audio=np.stack([item.audio for item in items]) if self.with_audio else None,
+            caption=[item.caption for item in items],
+            tokens=[item.tokens for item in items],
+            id=[item.id for item in items],
+        )
 
-    def random_batch(self, batch_size: int, rng: np.random.Generator) -> dict:
+    def random_batch(self, batch_size: int, rng: np.random.Generator) -> WindowBatch:
         """A batch of ``batch_size`` clips drawn uniformly with replacement."""
         rng = _valid_generator(rng)
         batch_size = valid_int(batch_size, name="batch_size")
