@@ -100,22 +100,24 @@ def test_a_name_ending_in_a_newline_is_an_error_not_an_id(corpus, tmp_path):
 def test_stale_temporaries_of_a_killed_run_are_ours_only(corpus, converted, tmp_path):
     """#8: only regular files named like our temporaries, in our folders."""
     root, _ = corpus
-    ours = converted / "new_joint_vecs" / ".gBR_sBM_cAll_d01_mBR0_ch01.npy.k2j4_x.tmp"
+    ours = converted / "new_joint_vecs" / ".gBR_sBM_cAll_d01_mBR0_ch01.npy.k2j4_x9q.tmp"
     ours.write_bytes(b"half")
-    state = converted / ".motionkit" / "done" / ".gBR_sBM_cAll_d01_mBR0_ch01.json.abc123.tmp"
+    state = converted / ".motionkit" / "done" / ".gBR_sBM_cAll_d01_mBR0_ch01.json.abc123de.tmp"
     state.write_bytes(b"half")
     user_file = converted / "new_joint_vecs" / "notes.tmp"
     user_file.write_text("mine")
+    user_hidden = converted / "new_joint_vecs" / ".draft.md.abc123de.tmp"  # not a kind of file we write
+    user_hidden.write_text("mine")
     (converted / "samples").mkdir()
-    elsewhere = converted / "samples" / ".x.npy.abc123.tmp"
+    elsewhere = converted / "samples" / ".x.npy.abc123de.tmp"
     elsewhere.write_text("not in our folders")
     target = tmp_path / "target.txt"
     target.write_text("keep")
-    link = converted / "new_joints" / ".y.npy.abc123.tmp"
+    link = converted / "new_joints" / ".y.npy.abc123de.tmp"
     link.symlink_to(target)
     run_conversion(aist_conversion(root, converted), jobs=1)
     assert not ours.exists() and not state.exists()
-    assert user_file.read_text() == "mine" and elsewhere.exists()
+    assert user_file.read_text() == "mine" and user_hidden.read_text() == "mine" and elsewhere.exists()
     assert link.is_symlink() and target.read_text() == "keep"
 
 

@@ -29,8 +29,9 @@ __all__ = ["prepare_output", "OutputLock", "remove_stale_temporaries", "check_re
 
 _MARKER = "output.json"
 _LOCK = "lock"
-#: The temporary names of motionkit.io / staging: ``.{final name}.{random}.tmp``.
-_TEMPORARY = re.compile(r"\.[^/]+\.[A-Za-z0-9_]+\.tmp\Z")
+#: The temporary names of motionkit.io / staging: ``.{final name}.{8 random chars of mkstemp}.tmp``,
+#: for the kinds of file a conversion writes.
+_TEMPORARY = re.compile(r"\.[^/]+\.(?:npy|txt|json|csv)\.[A-Za-z0-9_]{8}\.tmp\Z")
 
 
 def _is_within(path: Path, folder: Path) -> bool:
