@@ -15,6 +15,9 @@ import csv
 import io
 import json
 import math
+from typing import Literal
+
+from .util import valid_choice
 
 
 def _fmt(value) -> str:
@@ -70,9 +73,12 @@ def format_csv(result: dict) -> str:
     return buffer.getvalue().rstrip("\n")
 
 
-def render(result: dict, fmt: str = "table") -> str:
-    """Render ``result`` as ``"table"``, ``"json"`` or ``"csv"``."""
+def render(result: dict, fmt: Literal["table", "json", "csv"] = "table") -> str:
+    """Render ``result`` as ``"table"``, ``"json"`` or ``"csv"``.
+
+    >>> print(render({"summary": {"fid_k": 31.25}, "info": {"protocol": "bailando"}}, "csv"))
+    metric,value
+    fid_k,31.25
+    """
     formatters = {"table": format_table, "json": format_json, "csv": format_csv}
-    if fmt not in formatters:
-        raise ValueError(f"format must be one of {sorted(formatters)}, got {fmt!r}")
-    return formatters[fmt](result)
+    return formatters[valid_choice(fmt, tuple(formatters), name="format")](result)
