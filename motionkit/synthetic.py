@@ -24,7 +24,6 @@ import numpy as np
 
 from .aist_names import music_tempo as music_bpm
 from .io import save_text
-from .skeleton import HML_TARGET_OFFSETS, T2M_PARENTS
 
 __all__ = ["synthesize_dance", "click_track", "burst_track", "write_wav", "make_aist_corpus", "DEMO_MUSIC_IDS",
            "walking", "turning", "standing", "jumping", "short_clip", "all_motions", "MOTION_FPS"]
@@ -276,6 +275,8 @@ MOTION_FPS = 20.0
 def _pose_sequence(local_rotvecs: np.ndarray, root_positions: np.ndarray, yaw: np.ndarray) -> np.ndarray:
     """FK: per-joint local rotation vectors (T, 22, 3) -> positions (T, 22, 3)."""
     from scipy.spatial.transform import Rotation
+
+    from .skeleton import HML_TARGET_OFFSETS, T2M_PARENTS  # here: the corpus helpers above do not need it
 
     n_frames = len(root_positions)
     world = [None] * 22
