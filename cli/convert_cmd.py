@@ -14,7 +14,7 @@ import click
 
 
 def _progress_factory(enabled: bool):
-    from motionkit.convert.pool import no_progress
+    from motionkit.parallel import no_progress
 
     def factory(total, label):
         if not enabled:
@@ -61,7 +61,7 @@ _COMMON_OPTIONS = [
 
 def _run(conversion, *, jobs, overwrite, quiet, source) -> None:
     from motionkit.convert import run_conversion
-    from motionkit.convert.pool import default_jobs
+    from motionkit.parallel import default_jobs
 
     for warning in conversion.warnings:
         click.echo(f"warning: {warning}", err=True)

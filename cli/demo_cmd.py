@@ -26,7 +26,7 @@ def demo(workdir, sequences, seed, jobs) -> None:
     import numpy as np
 
     from motionkit.convert import aist_conversion, run_conversion
-    from motionkit.convert.pool import default_jobs
+    from motionkit.parallel import default_jobs
     from motionkit.synthetic import make_aist_corpus
 
     from .convert_cmd import fail_on_errors, report_summary

@@ -46,7 +46,7 @@ def _map_folder(in_dir: str, out_dir: str, function, *, jobs: int, overwrite: bo
     pending = [t for t in tasks if overwrite or not t[1].exists()]
     skipped = len(tasks) - len(pending)
     target_dir.mkdir(parents=True, exist_ok=True)
-    from motionkit.convert.pool import WorkerCrash, map_jobs
+    from motionkit.parallel import WorkerCrash, map_jobs
 
     def progress(total, label):
         return click.progressbar(length=total, label=label, file=sys.stderr)

@@ -39,7 +39,7 @@ from ..util import sha256_file, valid_int
 from .dataset import AudioTrack, Clip, Conversion, InputError, OutputFolderError
 from .jobs import ClipResult, RunState, base_row, clip_job, track_job
 from .output_folder import OutputLock, check_real_folders, prepare_output, remove_stale_temporaries
-from .pool import WorkerCrash, map_jobs, no_progress
+from ..parallel import WorkerCrash, map_jobs, no_progress
 from .summary_files import INDEX_COLUMNS, write_index, write_lists, write_manifest, write_statistics
 
 __all__ = [

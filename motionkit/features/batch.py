@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-from concurrent.futures import ProcessPoolExecutor
 from functools import partial
 
 import numpy as np
 
-from ..util import default_jobs
+from ..util import default_jobs, valid_int
 from .humanml3d import joints_to_hml263
 
 
@@ -20,7 +19,7 @@ def batch_joints_to_hml263(sequences, *, jobs: int | None = None, chunksize: int
     jobs : int, optional
         Worker processes (default: all available CPUs; 1 runs in-process).
     chunksize : int
-        Sequences sent to a worker at a time.
+        Unused (kept for existing callers): :func:`motionkit.parallel.map_jobs` sends one sequence at a time.
     **options
         Keyword options of :func:`joints_to_hml263` (``variant``, ...).
 
@@ -28,9 +27,19 @@ def batch_joints_to_hml263(sequences, *, jobs: int | None = None, chunksize: int
     -------
     list of np.ndarray, each (T_i - 1, 263) float32
     """
-    jobs = default_jobs() if jobs is None else int(jobs)
+    from ..exceptions import MotionkitError
+    from ..parallel import WorkerCrash, map_jobs
+
+    jobs = default_jobs() if jobs is None else valid_int(jobs, name="jobs")
     function = partial(joints_to_hml263, **options)
     if jobs <= 1 or len(sequences) <= 1:
         return [function(sequence) for sequence in sequences]
-    with ProcessPoolExecutor(max_workers=jobs) as pool:
-        return list(pool.map(function, [np.asarray(s) for s in sequences], chunksize=chunksize))
+    results = map_jobs(_apply, [np.asarray(s) for s in sequences], state=function, jobs=jobs)
+    for index, result in enumerate(results):
+        if isinstance(result, WorkerCrash):
+            raise MotionkitError(f"sequence {index}: {result.message}")
+    return results
+
+
+def _apply(function, sequence):
+    return function(sequence)
