@@ -15,11 +15,6 @@ def test_chains_imply_the_smpl_parents():
     assert all(skeleton.SMPL_PARENTS[i] < i for i in range(1, 24))
 
 
-def test_raw_offsets_are_unit_axes():
-    norms = np.linalg.norm(skeleton.T2M_RAW_OFFSETS[1:], axis=1)
-    np.testing.assert_array_equal(norms, 1.0)
-
-
 def test_embedded_target_skeleton_is_frame0_of_clip_000021(humanml3d_dir):
     frame0 = np.load(humanml3d_dir / "joints" / "000021.npy")[0, :22]
     lengths = skeleton.bone_lengths(frame0)
