@@ -21,13 +21,6 @@ VARIANTS = ["humanml3d", "fixed"]
 SYNTHETIC = ["walking", "turning", "standing", "jumping", "short2", "short4"]
 
 
-@pytest.fixture(autouse=True, scope="module")
-def _one_thread():
-    previous = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(previous)
-
 
 @pytest.fixture(scope="module")
 def reference(test_data_dir):

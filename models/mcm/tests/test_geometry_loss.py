@@ -21,13 +21,6 @@ CONFIG = dict(
 WEIGHTS = dict(geometry_position_weight=1.0, geometry_velocity_weight=1.0, geometry_foot_weight=1.0)
 
 
-@pytest.fixture(autouse=True, scope="module")
-def _one_thread():
-    previous = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(previous)
-
 
 @pytest.fixture(scope="module")
 def data_dir(tmp_path_factory):
