@@ -9,13 +9,13 @@ for a shape are ``J = J_regressor @ (v_template + shapedirs . betas)``
 from __future__ import annotations
 
 import hashlib
-import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from ..exceptions import MotionkitError, ParameterError
+from ..io import load_npz
 from .safe_pickle import safe_load_pickle, to_array
 
 __all__ = ["BodyModel", "load_body_model"]
@@ -101,33 +101,24 @@ def _file_sha256(path: Path) -> str:
 
 
 def _read_npz(path: Path) -> dict:
-    """Arrays of an ``.npz``; object members are read with the restricted unpickler."""
-    from numpy.lib import format as npy_format
+    """Required arrays of an ``.npz``, each header checked before its data is read.
 
+    Object members (a sparse regressor saved with ``np.savez``) are pickles:
+    they are read with the restricted unpickler.
+    """
     arrays = {}
-    with np.load(path, allow_pickle=False) as archive:
-        names = list(archive.files)
-        for name in names:
-            if name not in _REQUIRED_KEYS:
+    with load_npz(path) as archive:
+        for name in _REQUIRED_KEYS:
+            if name not in archive:
                 continue
-            try:
+            header = archive.header(name, allow_object=True)
+            if header.dtype != np.dtype(object):
                 arrays[name] = archive[name]
-            except ValueError:  # an object array: its payload is a pickle
-                arrays[name] = None
-    missing_objects = [name for name, value in arrays.items() if value is None]
-    if missing_objects:
-        with zipfile.ZipFile(path) as archive:
-            for name in missing_objects:
-                with archive.open(name + ".npy") as member:
-                    version = npy_format.read_magic(member)
-                    if version == (1, 0):
-                        npy_format.read_array_header_1_0(member)
-                    else:
-                        npy_format.read_array_header_2_0(member)
-                    value = safe_load_pickle(member.read())
-                    if isinstance(value, np.ndarray) and value.dtype == object and value.size == 1:
-                        value = value.item()
-                    arrays[name] = to_array(value)
+                continue
+            value = safe_load_pickle(archive.pickled_payload(name), allow_object_arrays=True)
+            if isinstance(value, np.ndarray) and value.dtype == object and value.size == 1:
+                value = value.item()
+            arrays[name] = to_array(value)
     return arrays
 
 
@@ -160,8 +151,10 @@ def load_body_model(path) -> BodyModel:
             raw = safe_load_pickle(path)
             if not isinstance(raw, dict):
                 raise MotionkitError(f"{path}: expected a dict of model arrays, got {type(raw).__name__}")
-    except MotionkitError:
-        raise
+    except MotionkitError as error:
+        if str(path) in str(error):
+            raise
+        raise type(error)(f"body model {path}: {error}") from None
     except Exception as error:  # corrupt zip / pickle: one clear message
         raise MotionkitError(f"cannot read body model {path}: {error}") from error
     missing = [key for key in _REQUIRED_KEYS if key not in raw]

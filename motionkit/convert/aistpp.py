@@ -24,6 +24,7 @@ import numpy as np
 
 from ..body import SMPL_MALE_REST_JOINTS, SMPL_PARENTS_24, load_body_model, smpl_joints
 from ..body.safe_pickle import UnsafePickleError, safe_load_pickle
+from ..io import check_frames
 from .runner import Conversion, InputError, Sequence, Track, sha256_file
 from .texts import AIST_GENRES, aist_captions
 
@@ -117,6 +118,7 @@ def load_aist_motion(sequence: Sequence, raw: bytes, context: dict):
         raise InputError(f"smpl_trans must have shape ({len(poses)}, 3) to match smpl_poses, got {trans.shape}")
     if len(poses) == 0:
         raise InputError("zero frames")
+    check_frames(len(poses), sequence.input_name)  # bounded like every input (motionkit.io)
     if scaling.size != 1 or not np.isfinite(scaling[0]) or scaling[0] <= 0:
         raise InputError(f"smpl_scaling must be one positive number, got {scaling.tolist()}")
     for name, array in (("smpl_poses", poses), ("smpl_trans", trans)):

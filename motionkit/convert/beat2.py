@@ -24,13 +24,13 @@ come from ``wave16k/{id}.wav``; splits from ``train_test_split.csv`` (``id,type`
 from __future__ import annotations
 
 import csv
-import io
 from pathlib import Path
 
 import numpy as np
 
 from ..body import SMPL_MALE_REST_JOINTS, SMPL_PARENTS_24, load_body_model, smplx_body_joints
 from ..exceptions import MotionkitError
+from ..io import load_npz
 from .runner import Conversion, InputError, Sequence, Track, sha256_file
 from .textgrid import read_textgrid, transcript
 from .texts import speech_captions
@@ -56,7 +56,7 @@ def _rest_joints_for(betas: np.ndarray, context: dict) -> np.ndarray:
 def load_beat_motion(sequence: Sequence, raw: bytes, context: dict):
     """Joints of one BEAT2 ``.npz`` (the converter's ``load_motion``)."""
     try:
-        archive = np.load(io.BytesIO(raw), allow_pickle=False)
+        archive = load_npz(raw, name=sequence.input_name)  # member headers checked before data (motionkit.io)
     except Exception as error:
         raise InputError(f"unreadable npz: {type(error).__name__}: {error}") from None
     with archive:

@@ -37,7 +37,7 @@ import numpy as np
 
 from .. import __version__
 from ..exceptions import MotionkitError
-from ..io import load_npy, save_json, save_npy, save_text
+from ..io import load_npy, read_regular_file, save_json, save_npy, save_text
 
 __all__ = [
     "InputError",
@@ -304,8 +304,8 @@ def _sequence_job(sequence: Sequence) -> dict:
     row = _base_row(sequence, state["source"])
     done_path = out / STATE_DIR / "done" / f"{sequence.seq_id}.json"
     try:
-        raw = Path(sequence.input_path).read_bytes()
-    except OSError as error:
+        raw = read_regular_file(sequence.input_path)  # regular files only, bounded (motionkit.io)
+    except (OSError, MotionkitError) as error:
         return {"row": {**row, "status": "failed"}, "error": f"cannot read {sequence.input_name}: {error}",
                 "resumed": False, "input_sha256": None}
     input_sha = sha256_bytes(raw)
