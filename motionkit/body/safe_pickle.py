@@ -213,6 +213,15 @@ def _safe_bytearray(data=b"", *encoding):
     raise UnsafePickleError(f"refused bytearray({type(data).__name__}): only bytes from the file are allowed")
 
 
+def _safe_bytes(*args):
+    # Protocol-2 pickles store b"" as bytes(); bytes(10**10) would allocate.
+    if not args:
+        return b""
+    if len(args) == 1 and isinstance(args[0], (bytes, bytearray)):
+        return bytes(args[0])
+    raise UnsafePickleError("refused bytes(...): only bytes from the file are allowed")
+
+
 def _safe_encode(text, encoding="utf-8", errors="strict"):
     # How protocol-2 pickles from Python 3 store bytes: _codecs.encode(str, "latin1").
     if not isinstance(text, str) or encoding not in ("latin1", "latin-1"):
@@ -224,6 +233,7 @@ _BUILTINS = {
     ("builtins", "set"): set,
     ("builtins", "frozenset"): frozenset,
     ("builtins", "bytearray"): _safe_bytearray,
+    ("builtins", "bytes"): _safe_bytes,
     ("builtins", "complex"): complex,
     ("builtins", "slice"): slice,
     ("builtins", "object"): object,
