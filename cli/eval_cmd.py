@@ -139,3 +139,5 @@ def eval_command(metrics, pred, gt, music, fps, protocol, input_kind, gt_split, 
     except MotionkitError as error:
         raise click.ClickException(str(error)) from None
     click.echo(render(result, fmt))
+    if result.get("info", {}).get("static_predictions"):  # also on the terminal, not only in info
+        click.echo(f"warning: {result['info']['static_predictions']}", err=True)

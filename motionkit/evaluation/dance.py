@@ -48,10 +48,13 @@ from pathlib import Path
 import numpy as np
 
 from ..exceptions import ParameterError
+from ..features.bounds import valid_position_range
+from ..io import InputFileError, load_npy
 from ..features.beats import aist_music_tempo, kinematic_beats, music_beats
 from ..features.geometric import geometric_features
 from ..features.kinetic import kinetic_features
 from ..features.resample import resample
+from ..features.stillness import is_too_still, still_note
 from ..metrics.bas import beat_align_score
 from ..metrics.diversity import diversity
 from ..metrics.fid import fid, normalize_by
@@ -124,6 +127,16 @@ def _as_joints(array: np.ndarray, kind: str, source: str) -> tuple[np.ndarray, s
     )
 
 
+def _load_npy_file(path: Path) -> np.ndarray:
+    """A numeric ``.npy`` (regular file, header checked before data; :func:`motionkit.io.load_npy`)."""
+    try:
+        return load_npy(path)
+    except InputFileError:
+        raise
+    except (OSError, ValueError) as error:
+        raise ParameterError(f"{path}: not a readable .npy array ({error})") from None
+
+
 def load_prediction(path, *, fps: float = 20, kind: str = "auto") -> tuple[np.ndarray, dict]:
     """Read one generated dance and bring it to 60 FPS joints.
 
@@ -145,15 +158,18 @@ def load_prediction(path, *, fps: float = 20, kind: str = "auto") -> tuple[np.nd
         ``{"kind", "joints", "frames", "fps"}`` of the file as read.
     """
     path = Path(path)
+    array = _load_npy_file(path)
+    if np.issubdtype(array.dtype, np.number) and not np.all(np.isfinite(array)):
+        raise ParameterError(f"{path}: contains NaN or inf values")
     try:
-        array = np.load(path, allow_pickle=False)
-    except (OSError, ValueError) as error:
-        raise ParameterError(f"{path}: not a readable .npy array ({error})") from None
-    joints, detected = _as_joints(array, kind, str(path))
+        joints, detected = _as_joints(array, kind, str(path))
+    except ParameterError as error:  # from hml263_to_joints: say which file
+        raise ParameterError(error if str(path) in str(error) else f"{path}: {error}") from None
     if joints.shape[0] < 3:
         raise ParameterError(f"{path}: a dance needs at least 3 frames, got {joints.shape[0]}")
     if not np.all(np.isfinite(joints)):
-        raise ParameterError(f"{path}: contains NaN or inf values")
+        raise ParameterError(f"{path}: finite values whose joints overflow (largest |value| {np.max(np.abs(array)):.3g})")
+    valid_position_range(joints, str(path))
     info = {"kind": detected, "joints": int(joints.shape[1]), "frames": int(array.shape[0]), "fps": float(fps)}
     if float(fps) != METRIC_FPS:
         joints = resample(joints, fps, METRIC_FPS, method="linear")
@@ -265,7 +281,7 @@ def reference_bank(paths, *, protocol: str = "bailando", num_joints: int | None 
         paths = reference_paths(paths)
     kinetic, geometric = [], []
     for path in paths.values():
-        joints = np.load(path, allow_pickle=False)
+        joints = _load_npy_file(path)
         if joints.ndim != 3 or joints.shape[2] != 3 or joints.shape[1] < 22:
             raise ParameterError(f"{path}: expected reference joints (T, J>=22, 3) at 60 FPS, got shape {joints.shape}")
         if joints.shape[0] < 3:
@@ -305,7 +321,9 @@ def _read_beats(path: Path) -> np.ndarray:
         if path.suffix == ".txt":
             beats = np.loadtxt(path, ndmin=1)
         else:
-            beats = np.load(path, allow_pickle=False)
+            beats = load_npy(path)
+    except InputFileError:
+        raise
     except (OSError, ValueError) as error:
         raise ParameterError(f"{path}: not a readable beat file ({error})") from None
     if beats.ndim != 1:
@@ -325,7 +343,9 @@ def _beats_of_music(path: Path, protocol: str, clip_id: str) -> np.ndarray:
     try:
         audio, sr = librosa.load(path, sr=None, mono=True)
     except Exception as error:  # librosa / soundfile raise many types for a bad file
-        raise ParameterError(f"{path}: cannot read audio ({error})") from None
+        # soundfile's message names the file again: say it once.
+        detail = str(error).replace(f"'{path}'", "it").replace(str(path), "it")
+        raise ParameterError(f"{path}: cannot read audio ({detail})") from None
     if protocol == "fact":
         start_bpm = aist_music_tempo(clip_id) if _music_id(clip_id) else None
         return music_beats(audio, sr=sr, fps=METRIC_FPS, variant="fact", start_bpm=start_bpm).astype(np.float64)
@@ -458,7 +478,7 @@ def evaluate_dance(
     num_joints = min(joint_counts)
     music_paths = {clip: _find_music(music_root, clip) for clip in predictions} if want_bas else {}
 
-    rows, kinetic, geometric = [], [], []
+    rows, kinetic, geometric, still = [], [], [], []
     beat_cache: dict[Path, np.ndarray] = {}
     for clip, (joints, info) in predictions.items():
         row = {"id": clip, "frames_60fps": int(joints.shape[0]), "joints": info["joints"]}
@@ -474,6 +494,8 @@ def evaluate_dance(
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", RuntimeWarning)
                 row["bas"] = _clip_bas(joints, beat_cache[path], protocol)
+            if is_too_still(joints, fps=METRIC_FPS):
+                still.append(clip)
         if want_pfc:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", RuntimeWarning)
@@ -541,6 +563,8 @@ def evaluate_dance(
         summary["bas"] = _nanmean([row["bas"] for row in rows], "bas", undefined)
         info["bas_variant"] = "fact (motion -> music)" if protocol == "fact" else "bailando (music -> motion)"
         info["bas_sigma_frames"] = 3
+        if still:
+            info["static_predictions"] = still_note(still, len(rows))
         kinds = sorted({"wav" if path.suffix == ".wav" else "beat files" for path in music_paths.values()})
         recipe = (
             "fact (raw onset, tempo prior from the music id, tightness 100)"

@@ -24,6 +24,7 @@ import numpy as np
 
 from ..exceptions import ParameterError
 from ..util import valid_fps, valid_joints
+from .stillness import MIN_BEAT_SPEED_RANGE, curve_range_m_per_s
 
 __all__ = ["kinematic_beats", "music_beats", "aist_music_tempo", "BEAT_VARIANTS"]
 
@@ -53,7 +54,13 @@ def _strict_minima(signal: np.ndarray, order: int) -> np.ndarray:
 
 
 def kinematic_beats(
-    joints, *, variant: str = "bailando", sigma: float | None = None, order: int | None = None
+    joints,
+    *,
+    variant: str = "bailando",
+    sigma: float | None = None,
+    order: int | None = None,
+    fps: float = 60,
+    min_speed_range: float = MIN_BEAT_SPEED_RANGE,
 ) -> np.ndarray:
     """Motion beats: frames where the body's speed has a local minimum.
 
@@ -74,6 +81,14 @@ def kinematic_beats(
     order : int, optional
         Half-width of the minimum test in frames (default 1 for "bailando",
         10 for "fact").
+    fps : float
+        Frame rate of ``joints``; only used to express the speed in m/s for
+        ``min_speed_range``.
+    min_speed_range : float
+        No beats are returned when the speed curve (as a mean joint speed,
+        after smoothing) varies by less than this many m/s: a frozen or
+        near-frozen pose has no beats (:mod:`motionkit.features.stillness`;
+        default 0.01 m/s, far below real dancing).  0 disables the check.
 
     Returns
     -------
@@ -107,6 +122,9 @@ def kinematic_beats(
         from scipy.ndimage import gaussian_filter
 
         speed = gaussian_filter(speed, sigma)
+    divisor = 1 if variant == "bailando" else positions.shape[1]  # "fact" sums over joints
+    if curve_range_m_per_s(speed, fps=valid_fps(fps), per_joint_divisor=divisor) < float(min_speed_range):
+        return np.zeros(0, dtype=np.int64)
     return _strict_minima(speed, int(order))
 
 
