@@ -52,3 +52,22 @@ def rng() -> np.random.Generator:
 @pytest.fixture(scope="session")
 def test_data_dir() -> Path:
     return TEST_DATA_DIR
+
+
+# Hypothesis profiles of the property-based fuzz suite (tests/test_fuzz_api.py):
+# "ci" (default, short) and "thorough" (pytest --hypothesis-profile=thorough).
+# Registered here because the hypothesis plugin loads the requested profile
+# before test modules are imported.
+try:
+    from hypothesis import HealthCheck, Phase, settings
+except ImportError:  # the test extra is not installed: the fuzz suite skips
+    pass
+else:
+    _FUZZ_HEALTH = [HealthCheck.too_slow, HealthCheck.data_too_large, HealthCheck.filter_too_much]
+    # No shrinking in CI: a failure is reported as found (the known failures of
+    # other owners' functions are xfailed and would otherwise shrink for minutes).
+    settings.register_profile("ci", max_examples=30, deadline=None, suppress_health_check=_FUZZ_HEALTH,
+                              database=None, derandomize=True,
+                              phases=[Phase.explicit, Phase.reuse, Phase.generate])
+    settings.register_profile("thorough", max_examples=2000, deadline=None, suppress_health_check=_FUZZ_HEALTH)
+    settings.load_profile("ci")

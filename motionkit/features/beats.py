@@ -204,11 +204,12 @@ def music_beats(
             f"audio must be a mono signal of shape (n_samples,) with at least {HOP_LENGTH} samples, "
             f"got shape {signal.shape}"
         )
+    with np.errstate(over="ignore", invalid="ignore"):
+        signal = np.ascontiguousarray(signal, dtype=np.float32)  # librosa works in float32
     if not np.all(np.isfinite(signal)):
-        raise ParameterError("audio contains NaN or inf samples")
+        raise ParameterError("audio contains NaN or inf samples (or samples beyond the float32 range)")
     import librosa
 
-    signal = np.ascontiguousarray(signal, dtype=np.float32)
     target_sr = HOP_LENGTH * fps
     if abs(sr - target_sr) > 1e-6:
         signal = librosa.resample(signal, orig_sr=sr, target_sr=target_sr)

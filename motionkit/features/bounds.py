@@ -13,8 +13,9 @@ from __future__ import annotations
 import numpy as np
 
 from ..exceptions import ParameterError
+from ..util import valid_joints
 
-__all__ = ["MAX_ABS_POSITION", "valid_position_range", "finite_result"]
+__all__ = ["MAX_ABS_POSITION", "valid_motion", "valid_position_range", "finite_result"]
 
 #: Largest accepted absolute joint coordinate, metres (100 km).
 MAX_ABS_POSITION = 1e5
@@ -30,6 +31,19 @@ def valid_position_range(positions: np.ndarray, name: str = "joints") -> np.ndar
                 f"(|x| <= {MAX_ABS_POSITION:g})"
             )
     return positions
+
+
+def valid_motion(joints, *, name: str = "joints", min_joints: int = 1, min_frames: int = 1) -> np.ndarray:
+    """:func:`motionkit.util.valid_joints`, plus: positions within ``±MAX_ABS_POSITION`` m, half floats widened.
+
+    float32 stays float32 (the references compute float32 SMPL joints in
+    float32); float16 becomes float64 like every other non-float32 input
+    (its 65504 ceiling would overflow velocities of ordinary motion).
+    """
+    positions = valid_joints(joints, name=name, min_joints=min_joints, min_frames=min_frames)
+    if positions.dtype not in (np.float32, np.float64):
+        positions = positions.astype(np.float64)
+    return valid_position_range(positions, name)
 
 
 def finite_result(value, what: str):

@@ -29,7 +29,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..exceptions import ParameterError
-from ..util import valid_fps, valid_joints
+from ..util import valid_fps
+from .bounds import valid_motion
 
 __all__ = ["geometric_features", "GEOMETRIC_FEATURE_NAMES", "GEOMETRIC_VARIANTS"]
 
@@ -169,7 +170,7 @@ def geometric_features(joints, *, fps: float = 60, variant: str = "reference") -
     if variant not in GEOMETRIC_VARIANTS:
         raise ParameterError(f"variant must be one of {GEOMETRIC_VARIANTS}, got {variant!r}")
     fps = valid_fps(fps)
-    positions = valid_joints(joints, min_joints=22, min_frames=2)
+    positions = valid_motion(joints, min_joints=22, min_frames=2)
     dtype = positions.dtype.type
     # The reference divides a float32 value by the Python float 1/120, which
     # NumPy evaluates in float32.

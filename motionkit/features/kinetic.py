@@ -33,7 +33,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..exceptions import ParameterError
-from ..util import valid_fps, valid_joints
+from ..util import valid_fps
+from .bounds import finite_result, valid_motion
 
 __all__ = ["kinetic_features", "KINETIC_VARIANTS"]
 
@@ -105,7 +106,7 @@ def kinetic_features(joints, *, fps: float = 60, up_axis: str = "y", variant: st
     if up_axis not in _AXES:
         raise ParameterError(f"up_axis must be 'y' or 'z', got {up_axis!r}")
     frame_time = 1.0 / valid_fps(fps)
-    positions = valid_joints(joints, min_frames=3)
+    positions = valid_motion(joints, min_frames=3)
     n_frames = positions.shape[0]
     horizontal_axes, vertical_axis = _AXES[up_axis]
 
@@ -139,4 +140,5 @@ def kinetic_features(joints, *, fps: float = 60, up_axis: str = "y", variant: st
     accel_norm = _norm3(accel_sum / accel_count[:, None, None])
     energy_a = np.cumsum(accel_norm, axis=0)[-1] / (n_frames - 1.0)
 
-    return np.stack([energy_h, energy_v, energy_a], axis=-1).reshape(-1).astype(np.float32)
+    result = np.stack([energy_h, energy_v, energy_a], axis=-1).reshape(-1).astype(np.float32)
+    return finite_result(result, "kinetic_features")

@@ -21,7 +21,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..exceptions import ParameterError
-from ..util import valid_fps, valid_joints
+from ..util import valid_fps
+from .bounds import finite_result, valid_motion
 
 __all__ = ["MIN_BEAT_SPEED_RANGE", "speed_range", "is_too_still", "still_note"]
 
@@ -63,13 +64,13 @@ def speed_range(joints, *, fps: float = 60, sigma: float = 5.0) -> float:
         raise ParameterError(f"sigma must be a non-negative number of frames, got {sigma!r}") from None
     if not np.isfinite(sigma) or sigma < 0:
         raise ParameterError(f"sigma must be a non-negative number of frames, got {sigma!r}")
-    positions = valid_joints(joints, min_frames=2).astype(np.float64)
+    positions = valid_motion(joints, min_frames=2).astype(np.float64)
     speed = np.mean(np.linalg.norm(np.diff(positions, axis=0), axis=2), axis=1)
     if sigma > 0:
         from scipy.ndimage import gaussian_filter
 
         speed = gaussian_filter(speed, sigma)
-    return curve_range_m_per_s(speed, fps=fps)
+    return float(finite_result(curve_range_m_per_s(speed, fps=fps), "speed_range"))
 
 
 def is_too_still(joints, *, fps: float = 60, threshold: float = MIN_BEAT_SPEED_RANGE) -> bool:

@@ -28,17 +28,29 @@ BAS_VARIANTS = ("bailando", "fact")
 
 
 def _beat_frames(beats, name: str) -> np.ndarray:
-    array = np.asarray(beats)
+    try:
+        array = np.asarray(beats)
+    except (ValueError, TypeError) as error:  # ragged nested lists
+        raise ParameterError(f"{name} must be a 1-d array of beat frame indices ({error})") from None
     if array.dtype == bool:
         # A one-hot beat track (one flag per frame), as the references store them.
         if array.ndim != 1:
             raise ParameterError(f"{name} as a one-hot track must be 1-d, got shape {array.shape}")
         return np.flatnonzero(array).astype(np.float64)
-    if array.ndim != 1 or not np.issubdtype(array.dtype, np.number):
+    if array.dtype.kind not in "iuf":
+        # Strings, objects, dates and complex numbers are not frame indices (say so, not "shape").
+        raise ParameterError(
+            f"{name} must hold real frame indices (ints or fractional frames), got dtype {array.dtype}"
+        )
+    if array.ndim != 1:
         raise ParameterError(f"{name} must be a 1-d array of beat frame indices, got shape {array.shape}")
     array = array.astype(np.float64)
     if not np.all(np.isfinite(array)):
         raise ParameterError(f"{name} contains NaN or inf")
+    if np.any(array < 0):
+        raise ParameterError(
+            f"{name} contains negative frame indices (first: {array[array < 0][0]:g}); beats are frames >= 0"
+        )
     return array
 
 
@@ -102,4 +114,5 @@ def beat_align_score(music_beats, motion_beats, *, sigma: float = 3, variant: st
     if targets.size == 0:
         return 0.0
     distance = _nearest_distance(queries, targets)
-    return float(np.mean(np.exp(-(distance**2) / (2.0 * sigma**2))))
+    with np.errstate(over="ignore", under="ignore"):  # huge distances / sigma: exp underflows to 0, as it should
+        return float(np.mean(np.exp(-(distance**2) / (2.0 * sigma**2))))

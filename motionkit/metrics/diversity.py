@@ -21,6 +21,7 @@ from scipy.spatial.distance import pdist
 
 from ..exceptions import ParameterError
 from ..util import as_random_source, valid_feature_matrix
+from .validation import finite_result
 
 __all__ = ["diversity"]
 
@@ -65,7 +66,9 @@ def diversity(feats, *, n_pairs=None, rng=None) -> float:
     if n_pairs is None:
         # pdist evaluates sqrt(sum((a - b)^2)) pair by pair, the same arithmetic
         # as the reference double loop over np.linalg.norm, in compiled code.
-        return float(np.mean(pdist(feats, metric="euclidean")))
+        with np.errstate(over="ignore", invalid="ignore"):
+            value = np.mean(pdist(feats, metric="euclidean"))
+        return float(finite_result(value, "diversity (features too large for a Euclidean distance)"))
     if isinstance(n_pairs, bool) or not isinstance(n_pairs, (int, np.integer)):
         raise ParameterError(f"n_pairs must be None or an int, got {n_pairs!r}")
     if not 1 <= n_pairs <= num_samples:
@@ -73,4 +76,6 @@ def diversity(feats, *, n_pairs=None, rng=None) -> float:
     generator = as_random_source(rng)
     first = generator.choice(num_samples, int(n_pairs), replace=False)
     second = generator.choice(num_samples, int(n_pairs), replace=False)
-    return float(np.linalg.norm(feats[first] - feats[second], axis=1).mean())
+    with np.errstate(over="ignore", invalid="ignore"):
+        value = np.linalg.norm(feats[first] - feats[second], axis=1).mean()
+    return float(finite_result(value, "diversity (features too large for a Euclidean distance)"))

@@ -27,6 +27,7 @@ import numpy as np
 
 from ..exceptions import ParameterError
 from ..util import valid_feature_matrix, valid_finite
+from .validation import finite_result, real_array
 
 __all__ = ["fid", "frechet_distance", "normalize_by"]
 
@@ -73,10 +74,10 @@ def frechet_distance(mu1, sigma1, mu2, sigma2) -> float:
     motionkit.ParameterError
         If the shapes do not agree or an input is not finite.
     """
-    mu1 = np.atleast_1d(np.asarray(mu1, dtype=np.float64))
-    mu2 = np.atleast_1d(np.asarray(mu2, dtype=np.float64))
-    sigma1 = np.atleast_2d(np.asarray(sigma1, dtype=np.float64))
-    sigma2 = np.atleast_2d(np.asarray(sigma2, dtype=np.float64))
+    mu1 = np.atleast_1d(real_array(mu1, "mu1"))
+    mu2 = np.atleast_1d(real_array(mu2, "mu2"))
+    sigma1 = np.atleast_2d(real_array(sigma1, "sigma1"))
+    sigma2 = np.atleast_2d(real_array(sigma2, "sigma2"))
     if mu1.ndim != 1 or mu1.shape != mu2.shape:
         raise ParameterError(f"means must be vectors of the same length, got {mu1.shape} and {mu2.shape}")
     dim = mu1.shape[0]
@@ -84,8 +85,12 @@ def frechet_distance(mu1, sigma1, mu2, sigma2) -> float:
         raise ParameterError(f"covariances must have shape ({dim}, {dim}), got {sigma1.shape} and {sigma2.shape}")
     for name, value in (("mu1", mu1), ("mu2", mu2), ("sigma1", sigma1), ("sigma2", sigma2)):
         valid_finite(value, name)
+    if dim == 0:
+        raise ParameterError("means must have at least one dimension, got length 0")
     diff = mu1 - mu2
-    return float(diff @ diff + np.trace(sigma1) + np.trace(sigma2) - 2.0 * _trace_sqrt_product(sigma1, sigma2))
+    with np.errstate(over="ignore", invalid="ignore"):
+        value = diff @ diff + np.trace(sigma1) + np.trace(sigma2) - 2.0 * _trace_sqrt_product(sigma1, sigma2)
+    return float(finite_result(value, "frechet_distance"))
 
 
 def fid(pred, gt) -> float:
@@ -130,7 +135,19 @@ def fid(pred, gt) -> float:
     gt = valid_feature_matrix(gt, name="gt", min_rows=2)
     if pred.shape[1] != gt.shape[1]:
         raise ParameterError(f"pred and gt must have the same feature dimension, got {pred.shape[1]} and {gt.shape[1]}")
-    return frechet_distance(pred.mean(axis=0), np.cov(pred, rowvar=False), gt.mean(axis=0), np.cov(gt, rowvar=False))
+    with np.errstate(over="ignore", invalid="ignore"):
+        statistics = {
+            "pred": (pred.mean(axis=0), np.atleast_2d(np.cov(pred, rowvar=False))),
+            "gt": (gt.mean(axis=0), np.atleast_2d(np.cov(gt, rowvar=False))),
+        }
+    for name, (mean, cov) in statistics.items():
+        if not (np.all(np.isfinite(mean)) and np.all(np.isfinite(cov))):
+            # Finite features whose covariance overflows: say so, not "sigma1 contains NaN".
+            raise ParameterError(
+                f"{name} features are too large for a covariance (largest |value| "
+                f"{np.max(np.abs(pred if name == 'pred' else gt)):.3g}); normalise them first (normalize_by)"
+            )
+    return frechet_distance(*statistics["pred"], *statistics["gt"])
 
 
 def normalize_by(gt, pred, *, eps: float = 1e-10):
@@ -165,8 +182,15 @@ def normalize_by(gt, pred, *, eps: float = 1e-10):
     pred = valid_feature_matrix(pred, name="pred", min_rows=1)
     if pred.shape[1] != gt.shape[1]:
         raise ParameterError(f"pred and gt must have the same feature dimension, got {pred.shape[1]} and {gt.shape[1]}")
-    mean = gt.mean(axis=0)
-    std = gt.std(axis=0)
+    try:
+        eps = float(eps)
+    except (TypeError, ValueError):
+        raise ParameterError(f"eps must be a small positive number, got {eps!r}") from None
+    if not (np.isfinite(eps) and eps > 0):
+        raise ParameterError(f"eps must be a small positive number, got {eps!r}")
+    with np.errstate(over="ignore", invalid="ignore"):
+        mean = gt.mean(axis=0)
+        std = gt.std(axis=0)
     constant = std == 0.0
     blown_up = constant & np.any(pred != mean, axis=0)
     if np.any(blown_up):
@@ -178,4 +202,6 @@ def normalize_by(gt, pred, *, eps: float = 1e-10):
             stacklevel=2,
         )
     scale = std + eps
-    return (gt - mean) / scale, (pred - mean) / scale
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        normalised = (gt - mean) / scale, (pred - mean) / scale
+    return tuple(finite_result(part, "normalize_by (features too large for their spread)") for part in normalised)

@@ -20,7 +20,8 @@ import warnings
 import numpy as np
 
 from ..exceptions import ParameterError
-from ..util import valid_fps, valid_joints
+from ..features.bounds import finite_result, valid_motion
+from ..util import valid_fps
 
 __all__ = ["pfc", "PFC_SCALE"]
 
@@ -60,7 +61,7 @@ def pfc(joints, *, fps: float, up_axis: str) -> float:
     if up_axis not in _UP:
         raise ParameterError(f"up_axis must be one of 'x', 'y', 'z', got {up_axis!r}")
     frame_time = 1.0 / valid_fps(fps)
-    positions = valid_joints(joints, min_joints=12, min_frames=3)
+    positions = valid_motion(joints, min_joints=12, min_frames=3)
     up = _UP[up_axis]
     flat = [axis for axis in range(3) if axis != up]
 
@@ -70,7 +71,7 @@ def pfc(joints, *, fps: float, up_axis: str) -> float:
     # Upward acceleration is allowed (jumping); only its downward part is clamped away.
     root_accel[:, up] = np.maximum(root_accel[:, up], 0)
     accel_norm = np.linalg.norm(root_accel, axis=-1)
-    peak = accel_norm.max()
+    peak = finite_result(accel_norm.max(), "pfc root acceleration")
     if not peak > 0:
         warnings.warn("the root never accelerates: PFC is undefined (NaN)", RuntimeWarning, stacklevel=2)
         return float("nan")
@@ -81,4 +82,4 @@ def pfc(joints, *, fps: float, up_axis: str) -> float:
     # float64 like the reference's np.zeros buffer of per-foot minima.
     left = np.minimum(foot_step[:, 0], foot_step[:, 1]).astype(np.float64)
     right = np.minimum(foot_step[:, 2], foot_step[:, 3]).astype(np.float64)
-    return float(np.mean(left * right * accel_norm) * PFC_SCALE)
+    return float(finite_result(np.mean(left * right * accel_norm) * PFC_SCALE, "pfc"))

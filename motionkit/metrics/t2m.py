@@ -40,6 +40,7 @@ import numpy as np
 
 from ..exceptions import ParameterError
 from ..util import as_random_source, valid_finite
+from .validation import finite_result, real_array
 
 __all__ = [
     "euclidean_distance_matrix",
@@ -110,8 +111,8 @@ def euclidean_distance_matrix(embeddings_a, embeddings_b) -> np.ndarray:
         ``sqrt(-2 a·b + |a|² + |b|²)`` like the reference, with the radicand
         clamped at 0 (the reference gives NaN when rounding makes it negative).
     """
-    a = np.asarray(embeddings_a, dtype=np.float64)
-    b = np.asarray(embeddings_b, dtype=np.float64)
+    a = real_array(embeddings_a, "embeddings_a")
+    b = real_array(embeddings_b, "embeddings_b")
     if a.ndim < 2 or b.ndim < 2 or a.shape[-1] != b.shape[-1]:
         raise ParameterError(
             f"expected two arrays (..., N1, D) and (..., N2, D), got {a.shape} and {b.shape}"
@@ -197,7 +198,9 @@ def matching_score(text_emb, motion_emb) -> float:
         the batch size.
     """
     text, motion = _valid_pairs(text_emb, motion_emb)
-    return float(np.mean(np.linalg.norm(text - motion, axis=1)))
+    with np.errstate(over="ignore", invalid="ignore"):
+        value = np.mean(np.linalg.norm(text - motion, axis=1))
+    return float(finite_result(value, "matching_score (embeddings too large for a distance)"))
 
 
 def multimodality(emb, *, n_pairs: int | None = None, rng=None) -> float:
@@ -245,7 +248,7 @@ def multimodality(emb, *, n_pairs: int | None = None, rng=None) -> float:
         distances = np.sqrt(np.maximum(radicand, 0.0))
         # The diagonal is exactly 0; the Gram form can leave rounding there.
         distances[:, np.arange(num_repeats), np.arange(num_repeats)] = 0.0
-        return float(distances.mean())
+        return float(finite_result(distances.mean(), "multimodality (embeddings too large for a distance)"))
     n_pairs = _positive_int(n_pairs, "n_pairs")
     if n_pairs >= num_repeats:
         raise ParameterError(
@@ -255,7 +258,9 @@ def multimodality(emb, *, n_pairs: int | None = None, rng=None) -> float:
     source = as_random_source(rng)
     first = source.choice(num_repeats, n_pairs, replace=False)
     second = source.choice(num_repeats, n_pairs, replace=False)
-    return float(np.linalg.norm(values[:, first] - values[:, second], axis=2).mean())
+    with np.errstate(over="ignore", invalid="ignore"):
+        value = np.linalg.norm(values[:, first] - values[:, second], axis=2).mean()
+    return float(finite_result(value, "multimodality (embeddings too large for a distance)"))
 
 
 def replication_statistics(values):
@@ -274,9 +279,10 @@ def replication_statistics(values):
         sqrt(n)`` -- the population standard deviation, as the reference's
         ``get_metric_statistics``.
     """
-    array = np.asarray(values, dtype=np.float64)
+    array = real_array(values, "values", allow_bool=True)
     if array.ndim < 1 or array.shape[0] < 1:
         raise ParameterError(f"values must have one row per replication, got shape {array.shape}")
+    valid_finite(array, "replicated values")
     mean = np.mean(array, axis=0)
     ci95 = 1.96 * np.std(array, axis=0) / math.sqrt(array.shape[0])
     if mean.ndim == 0:
