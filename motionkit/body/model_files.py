@@ -142,7 +142,7 @@ def load_body_model(path) -> BodyModel:
         The file is missing, unreadable, unsafe, or lacks a required key.
     """
     path = Path(path)
-    if not path.is_file():
+    if not path.exists():  # a FIFO or device is refused by the reader, with its kind
         raise MotionkitError(f"body model file not found: {path}")
     try:
         if path.suffix == ".npz":
