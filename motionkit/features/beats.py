@@ -110,6 +110,12 @@ def kinematic_beats(
         raise ParameterError(f"sigma must be a non-negative number of frames, got {sigma!r}")
     if isinstance(order, bool) or not isinstance(order, (int, np.integer)) or order < 1:
         raise ParameterError(f"order must be a positive int, got {order!r}")
+    try:
+        min_speed_range = float(min_speed_range)
+    except (TypeError, ValueError):
+        raise ParameterError(f"min_speed_range must be a non-negative speed in m/s, got {min_speed_range!r}") from None
+    if not (np.isfinite(min_speed_range) and min_speed_range >= 0):
+        raise ParameterError(f"min_speed_range must be a non-negative speed in m/s, got {min_speed_range!r}")
     positions = valid_joints(joints, min_frames=2)
     if variant == "bailando":
         # Same expression as the reference, so float32 input rounds identically.
@@ -123,7 +129,7 @@ def kinematic_beats(
 
         speed = gaussian_filter(speed, sigma)
     divisor = 1 if variant == "bailando" else positions.shape[1]  # "fact" sums over joints
-    if curve_range_m_per_s(speed, fps=valid_fps(fps), per_joint_divisor=divisor) < float(min_speed_range):
+    if curve_range_m_per_s(speed, fps=valid_fps(fps), per_joint_divisor=divisor) < min_speed_range:
         return np.zeros(0, dtype=np.int64)
     return _strict_minima(speed, int(order))
 
@@ -150,7 +156,8 @@ def _music_id(name: str) -> str:
     fields = stem.split("_")
     candidates = [stem] + ([fields[4]] if len(fields) > 4 else [])
     for candidate in candidates:
-        if len(candidate) == 4 and candidate.startswith("m") and candidate[3].isdigit():
+        # isascii: str.isdigit() also accepts other scripts' digits ("mBR٠").
+        if len(candidate) == 4 and candidate.startswith("m") and candidate.isascii() and candidate[3].isdigit():
             return candidate
     raise ParameterError(
         f"cannot find an AIST++ music id (like 'mBR0') in {name!r}; expected an id or a "
