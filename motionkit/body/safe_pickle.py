@@ -13,7 +13,6 @@ called.  chumpy itself is never needed (it does not install on numpy >= 1.24).
 from __future__ import annotations
 
 import _compat_pickle
-import codecs
 import io
 import math
 import pickle

@@ -168,7 +168,8 @@ def load_prediction(path, *, fps: float = 20, kind: str = "auto") -> tuple[np.nd
     if joints.shape[0] < 3:
         raise ParameterError(f"{path}: a dance needs at least 3 frames, got {joints.shape[0]}")
     if not np.all(np.isfinite(joints)):
-        raise ParameterError(f"{path}: finite values whose joints overflow (largest |value| {np.max(np.abs(array)):.3g})")
+        largest = float(np.max(np.abs(array)))
+        raise ParameterError(f"{path}: finite values whose joints overflow (largest |value| {largest:.3g})")
     valid_position_range(joints, str(path))
     info = {"kind": detected, "joints": int(joints.shape[1]), "frames": int(array.shape[0]), "fps": float(fps)}
     if float(fps) != METRIC_FPS:

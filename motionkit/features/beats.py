@@ -23,7 +23,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..exceptions import ParameterError
-from ..util import valid_fps, valid_joints
+from ..util import valid_fps
+from .bounds import valid_motion
 from .stillness import MIN_BEAT_SPEED_RANGE, curve_range_m_per_s
 
 __all__ = ["kinematic_beats", "music_beats", "aist_music_tempo", "BEAT_VARIANTS"]
@@ -116,7 +117,7 @@ def kinematic_beats(
         raise ParameterError(f"min_speed_range must be a non-negative speed in m/s, got {min_speed_range!r}") from None
     if not (np.isfinite(min_speed_range) and min_speed_range >= 0):
         raise ParameterError(f"min_speed_range must be a non-negative speed in m/s, got {min_speed_range!r}")
-    positions = valid_joints(joints, min_frames=2)
+    positions = valid_motion(joints, min_frames=2)  # float16 widened (scipy's filter refuses it), metres
     if variant == "bailando":
         # Same expression as the reference, so float32 input rounds identically.
         speed = np.mean(np.sqrt(np.sum((positions[1:] - positions[:-1]) ** 2, axis=2)), axis=1)
