@@ -88,3 +88,11 @@ def test_min_speed_range_is_validated(dance):
         kinematic_beats(dance, min_speed_range=-1)
     with pytest.raises(ParameterError, match="min_speed_range"):
         kinematic_beats(dance, min_speed_range="fast")
+
+
+def test_replication_statistics_of_huge_values_raise_instead_of_inf():
+    from motionkit.metrics import replication_statistics
+
+    with pytest.raises(ParameterError, match="replication_statistics"):
+        replication_statistics([1e308, 1e308])  # found by the thorough fuzz profile
+    assert replication_statistics([1.0, 3.0]) == (2.0, pytest.approx(1.96 / np.sqrt(2)))

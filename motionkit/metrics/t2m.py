@@ -283,8 +283,10 @@ def replication_statistics(values):
     if array.ndim < 1 or array.shape[0] < 1:
         raise ParameterError(f"values must have one row per replication, got shape {array.shape}")
     valid_finite(array, "replicated values")
-    mean = np.mean(array, axis=0)
-    ci95 = 1.96 * np.std(array, axis=0) / math.sqrt(array.shape[0])
+    with np.errstate(over="ignore", invalid="ignore"):
+        mean = finite_result(np.mean(array, axis=0), "replication_statistics (values too large for a mean)")
+        ci95 = finite_result(1.96 * np.std(array, axis=0) / math.sqrt(array.shape[0]),
+                             "replication_statistics (values too large for a spread)")
     if mean.ndim == 0:
         return float(mean), float(ci95)
     return mean, ci95
