@@ -33,6 +33,8 @@ BEAT_VARIANTS = ("bailando", "fact")
 #: Hop length (samples) of the reference onset envelopes: with ``sr = 512 * fps``
 #: every onset frame is one motion frame.
 HOP_LENGTH = 512
+#: Largest accepted audio sample magnitude (int16-scaled floats are fine; 1e38 overflows the STFT).
+MAX_AUDIO_AMPLITUDE = 1e6
 #: AIST++ genres whose tempo prior is 80 + 10 * digit BPM (mHO: 110 + 5 * digit).
 _TEN_BPM_GENRES = ("mBR", "mPO", "mLO", "mMH", "mLH", "mWA", "mKR", "mJS", "mJB")
 
@@ -216,6 +218,11 @@ def music_beats(
         signal = np.ascontiguousarray(signal, dtype=np.float32)  # librosa works in float32
     if not np.all(np.isfinite(signal)):
         raise ParameterError("audio contains NaN or inf samples (or samples beyond the float32 range)")
+    if signal.size and float(np.max(np.abs(signal))) > MAX_AUDIO_AMPLITUDE:  # the STFT would overflow float32
+        raise ParameterError(
+            f"audio samples reach {float(np.max(np.abs(signal))):.3g}; expected amplitudes within "
+            f"+-{MAX_AUDIO_AMPLITUDE:g} (usually [-1, 1])"
+        )
     import librosa
 
     target_sr = HOP_LENGTH * fps
