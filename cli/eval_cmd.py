@@ -149,3 +149,5 @@ def eval_command(metrics, pred, gt, music, fps, protocol, input_kind, gt_split, 
                           input_kind=input_kind)
         return click.echo(f"wrote {out}", err=True)
     click.echo(render(result, fmt))
+    if result.get("info", {}).get("static_predictions"):  # also on the terminal, not only in info
+        click.echo(f"warning: {result['info']['static_predictions']}", err=True)

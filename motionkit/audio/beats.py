@@ -21,6 +21,9 @@ from ..exceptions import ParameterError
 from ..util import valid_choice, valid_fps
 from .constants import HOP_LENGTH
 
+#: Largest accepted audio sample magnitude (int16-scaled floats are fine; 1e38 overflows the STFT).
+MAX_AUDIO_AMPLITUDE = 1e6
+
 __all__ = ["music_beats", "BEAT_VARIANTS"]
 
 BEAT_VARIANTS = ("bailando", "fact")
@@ -71,11 +74,17 @@ def music_beats(
             f"audio must be a mono signal of shape (n_samples,) with at least {HOP_LENGTH} samples, "
             f"got shape {signal.shape}"
         )
+    with np.errstate(over="ignore", invalid="ignore"):
+        signal = np.ascontiguousarray(signal, dtype=np.float32)  # librosa works in float32
     if not np.all(np.isfinite(signal)):
-        raise ParameterError("audio contains NaN or inf samples")
+        raise ParameterError("audio contains NaN or inf samples (or samples beyond the float32 range)")
+    peak = float(np.max(np.abs(signal)))
+    if peak > MAX_AUDIO_AMPLITUDE:  # the STFT would overflow float32
+        raise ParameterError(
+            f"audio samples reach {peak:.3g}; expected amplitudes within +-{MAX_AUDIO_AMPLITUDE:g} (usually [-1, 1])"
+        )
     import librosa
 
-    signal = np.ascontiguousarray(signal, dtype=np.float32)
     target_sr = HOP_LENGTH * fps
     if abs(sr - target_sr) > 1e-6:
         signal = librosa.resample(signal, orig_sr=sr, target_sr=target_sr)

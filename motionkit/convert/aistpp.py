@@ -26,6 +26,7 @@ from ..aist_names import AIST_FPS, music_tempo, parse_sequence_name
 from ..body import SMPL_MALE_REST_JOINTS, SMPL_PARENTS_24, smpl_joints
 from ..body.safe_pickle import UnsafePickleError, safe_load_pickle
 from ..exceptions import MotionkitError
+from ..io import check_frames
 from ..util import valid_choice
 from .dataset import AudioTrack, Clip, Conversion, Dataset, DatasetScan, InputError, Motion, ResampleOption
 from .scan_helpers import audio_options, body_model_file, missing_splits_warning, record_input, require_model_type
@@ -119,6 +120,7 @@ def _checked(poses, trans, scaling):
         raise InputError(f"smpl_trans must have shape ({len(poses)}, 3) to match smpl_poses, got {trans.shape}")
     if len(poses) == 0:
         raise InputError("zero frames")
+    check_frames(len(poses), "smpl_poses")  # bounded like every input (motionkit.io)
     if scaling.size != 1 or not np.isfinite(scaling[0]) or scaling[0] <= 0:
         raise InputError(f"smpl_scaling must be one positive number, got {scaling.tolist()}")
     for name, array in (("smpl_poses", poses), ("smpl_trans", trans)):

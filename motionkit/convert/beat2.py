@@ -26,7 +26,6 @@ come from ``wave16k/{id}.wav``; splits from ``train_test_split.csv`` (``id,type`
 from __future__ import annotations
 
 import csv
-import io
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -34,6 +33,7 @@ import numpy as np
 
 from ..body import SMPL_MALE_REST_JOINTS, SMPL_PARENTS_24, smplx_body_joints
 from ..exceptions import MotionkitError
+from ..io import load_npz
 from ..util import valid_choice
 from .dataset import AudioTrack, Clip, Conversion, Dataset, DatasetScan, InputError, Motion, ResampleOption
 from .scan_helpers import audio_options, body_model_file, input_name, missing_splits_warning, record_input
@@ -101,7 +101,7 @@ class BeatLoader:
 
 def _npz_arrays(raw: bytes):
     try:
-        archive = np.load(io.BytesIO(raw), allow_pickle=False)
+        archive = load_npz(raw)  # member headers checked before their data (motionkit.io)
     except Exception as error:
         raise InputError(f"unreadable npz: {type(error).__name__}: {error}") from None
     with archive:

@@ -24,7 +24,7 @@ import numpy as np
 
 from ..exceptions import MotionkitError
 from ..folder_layout import AUDIO_DIR, FEATURES_DIR, JOINTS_DIR, STATE_DIR, TEXTS_DIR
-from ..io import load_npy, save_json, save_npy
+from ..io import load_npy, read_regular_file, save_json, save_npy
 from ..util import sha256_file
 from .dataset import Clip, InputError
 from ..data.folder import npy_frames
@@ -128,9 +128,11 @@ def clip_job(state: RunState, item) -> ClipResult:
     clip, row = item
     out = Path(state.out)
     try:
-        raw = Path(clip.input_path).read_bytes()
+        raw = read_regular_file(clip.input_path)  # regular files only, bounded (motionkit.io)
     except OSError as error:
         return ClipResult({**row, "status": "failed"}, f"cannot read {clip.input_name}: {error.strerror or error}")
+    except MotionkitError as error:
+        return ClipResult({**row, "status": "failed"}, f"cannot read {clip.input_name}: {error}")
     input_sha = hashlib.sha256(raw).hexdigest()
     key = _marker_key(state, clip, input_sha)
     previous = previous_outputs(out, clip, key)

@@ -52,7 +52,10 @@ import numpy as np
 from ..aist_names import music_id_of, music_tempo
 from ..audio.beats import music_beats
 from ..exceptions import ParameterError
+from ..features.bounds import valid_position_range
 from ..features.resample import resample
+from ..features.stillness import is_too_still, still_note
+from ..io import InputFileError, load_npy
 from ..metrics.fid import normalize_by
 from ..util import valid_choice, valid_fps, valid_numeric
 from .dance_metrics import DANCE_METRICS, DanceMetric, sequence_metrics, set_metrics
@@ -116,6 +119,16 @@ def _as_joints(array: np.ndarray, kind: str, source: str) -> tuple[np.ndarray, s
     )
 
 
+def _load_npy_file(path: Path) -> np.ndarray:
+    """A numeric ``.npy`` (regular file, header checked before data; :func:`motionkit.io.load_npy`)."""
+    try:
+        return load_npy(path)
+    except InputFileError:
+        raise
+    except (OSError, ValueError) as error:
+        raise ParameterError(f"{path}: not a readable .npy array ({error})") from None
+
+
 def load_prediction(path, *, fps: float = 20, kind: InputKind = "auto") -> tuple[np.ndarray, dict]:
     """Read one generated dance and bring it to 60 FPS joints.
 
@@ -137,15 +150,19 @@ def load_prediction(path, *, fps: float = 20, kind: InputKind = "auto") -> tuple
         ``{"kind", "joints", "frames", "fps"}`` of the file as read.
     """
     path = Path(path)
+    array = _load_npy_file(path)
+    if np.issubdtype(array.dtype, np.number) and not np.all(np.isfinite(array)):
+        raise ParameterError(f"{path}: contains NaN or inf values")
     try:
-        array = np.load(path, allow_pickle=False)
-    except (OSError, ValueError) as error:
-        raise ParameterError(f"{path}: not a readable .npy array ({error})") from None
-    joints, detected = _as_joints(array, kind, str(path))
+        joints, detected = _as_joints(array, kind, str(path))
+    except ParameterError as error:  # from hml263_to_joints: say which file
+        raise ParameterError(error if str(path) in str(error) else f"{path}: {error}") from None
     if joints.shape[0] < 3:
         raise ParameterError(f"{path}: a dance needs at least 3 frames, got {joints.shape[0]}")
     if not np.all(np.isfinite(joints)):
-        raise ParameterError(f"{path}: contains NaN or inf values")
+        largest = float(np.max(np.abs(array)))
+        raise ParameterError(f"{path}: finite values whose joints overflow (largest |value| {largest:.3g})")
+    valid_position_range(joints, str(path))
     info = {"kind": detected, "joints": int(joints.shape[1]), "frames": int(array.shape[0]), "fps": float(fps)}
     if float(fps) != METRIC_FPS:
         joints = resample(joints, fps, METRIC_FPS, method="linear")
@@ -214,7 +231,7 @@ def reference_bank(paths, *, protocol: Protocol = "bailando", num_joints: int | 
         paths = reference_paths(paths)
     kinetic, geometric = [], []
     for path in paths.values():
-        joints = np.load(path, allow_pickle=False)
+        joints = _load_npy_file(path)
         if joints.ndim != 3 or joints.shape[2] != 3 or joints.shape[1] < 22:
             raise ParameterError(f"{path}: expected reference joints (T, J>=22, 3) at 60 FPS, got shape {joints.shape}")
         if joints.shape[0] < 3:
@@ -247,7 +264,9 @@ def _read_beats(path: Path) -> np.ndarray:
         if path.suffix == ".txt":
             beats = np.loadtxt(path, ndmin=1)
         else:
-            beats = np.load(path, allow_pickle=False)
+            beats = load_npy(path)
+    except InputFileError:
+        raise
     except (OSError, ValueError) as error:
         raise ParameterError(f"{path}: not a readable beat file ({error})") from None
     if beats.ndim != 1:
@@ -276,13 +295,17 @@ def _beats_of_music(path: Path, protocol: str, clip_id: str) -> np.ndarray:
     return music_beats(audio, sr=sr, fps=METRIC_FPS, variant="bailando").astype(np.float64)
 
 
+#: The per-clip warning of a prediction that moves too little for kinematic beats.
+STILL_WARNING = "barely moves: no kinematic beats, so its BAS means nothing"
+
+
 def clip_warnings(clip_id: str, joints_60fps: np.ndarray) -> list:
     """Warnings about one prediction, reported in ``info["warnings"]`` and on the terminal.
 
-    The place for per-clip checks (e.g. motion too small for beats to mean
-    anything): each returns a list of one-line messages; none is defined yet.
+    The place for per-clip checks; each adds one-line messages.  Today: a
+    (near-)frozen pose (:func:`motionkit.features.stillness.is_too_still`).
     """
-    return []
+    return [STILL_WARNING] if is_too_still(joints_60fps, fps=METRIC_FPS) else []
 
 
 @dataclass
@@ -530,6 +553,9 @@ def evaluate_dance(
     clip_messages = [f"{row['id']}: {message}" for row in rows for message in row["warnings"]]
     if clip_messages:
         info["warnings"] = "; ".join(clip_messages)
+    still = [row["id"] for row in rows if STILL_WARNING in row["warnings"]]
+    if still and plan.wants_music:
+        info["static_predictions"] = still_note(still, len(rows))
     if plan.skipped:
         info["skipped"] = "; ".join(f"{name}: {why}" for name, why in plan.skipped.items())
     return {"summary": _ordered_summary(summary), "per_sequence": rows, "info": info}

@@ -25,7 +25,9 @@ from typing import Literal
 import numpy as np
 
 from ..exceptions import ParameterError
-from ..util import valid_choice, valid_int, valid_joints
+from ..util import valid_choice, valid_fps, valid_int
+from .bounds import valid_motion
+from .stillness import MIN_BEAT_SPEED_RANGE, curve_range_m_per_s
 
 # music_beats (motionkit.audio) and aist_music_tempo (motionkit.aist_names) are
 # re-exported here: the dance metrics have always imported them from this module.
@@ -36,7 +38,13 @@ __all__ = ["kinematic_beats", "music_beats", "aist_music_tempo", "BEAT_VARIANTS"
 
 
 def kinematic_beats(
-    joints, *, variant: Literal["bailando", "fact"] = "bailando", sigma: float | None = None, order: int | None = None
+    joints,
+    *,
+    variant: Literal["bailando", "fact"] = "bailando",
+    sigma: float | None = None,
+    order: int | None = None,
+    fps: float = 60,
+    min_speed_range: float = MIN_BEAT_SPEED_RANGE,
 ) -> np.ndarray:
     """Motion beats: frames where the body's speed has a local minimum.
 
@@ -57,6 +65,14 @@ def kinematic_beats(
     order : int, optional
         Half-width of the minimum test in frames (default 1 for "bailando",
         10 for "fact").
+    fps : float
+        Frame rate of ``joints``; only used to express the speed in m/s for
+        ``min_speed_range``.
+    min_speed_range : float
+        No beats are returned when the speed curve (as a mean joint speed,
+        after smoothing) varies by less than this many m/s: a frozen or
+        near-frozen pose has no beats (:mod:`motionkit.features.stillness`;
+        default 0.01 m/s, far below real dancing).  0 disables the check.
 
     Returns
     -------
@@ -76,7 +92,13 @@ def kinematic_beats(
     if not np.isfinite(sigma) or sigma < 0:
         raise ParameterError(f"sigma must be a non-negative number of frames, got {sigma!r}")
     order = valid_int(order, name="order")
-    positions = valid_joints(joints, min_frames=2)
+    try:
+        min_speed_range = float(min_speed_range)
+    except (TypeError, ValueError):
+        raise ParameterError(f"min_speed_range must be a non-negative speed in m/s, got {min_speed_range!r}") from None
+    if not (np.isfinite(min_speed_range) and min_speed_range >= 0):
+        raise ParameterError(f"min_speed_range must be a non-negative speed in m/s, got {min_speed_range!r}")
+    positions = valid_motion(joints, min_frames=2)  # float16 widened (scipy's filter refuses it), metres
     if variant == "bailando":
         # Same expression as the reference, so float32 input rounds identically.
         speed = np.mean(np.sqrt(np.sum((positions[1:] - positions[:-1]) ** 2, axis=2)), axis=1)
@@ -88,6 +110,9 @@ def kinematic_beats(
         from scipy.ndimage import gaussian_filter
 
         speed = gaussian_filter(speed, sigma)
+    divisor = 1 if variant == "bailando" else positions.shape[1]  # "fact" sums over joints
+    if curve_range_m_per_s(speed, fps=valid_fps(fps), per_joint_divisor=divisor) < min_speed_range:
+        return np.zeros(0, dtype=np.int64)  # a (near-)frozen pose: its speed minima are noise, not beats
     from scipy.signal import argrelextrema
 
     # Strict minima against every neighbour within ``order`` frames; clipped
