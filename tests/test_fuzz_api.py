@@ -110,6 +110,16 @@ class Case:
     check: Callable = field(default=lambda result, args: None)
     owner_xfail: str = ""  # known failures in another helper's module (reported to the lead)
     undefined_nan: bool = False
+    views: bool = False  # the result is views of the input: its values are the input's, finite or not
+
+
+def _splits_back(result, args):
+    """The named groups hold exactly the input's channels (``HML263_LAYOUT`` order)."""
+    features_in = np.asarray(args[0])
+    lead = features_in.shape[:-1]
+    joined = np.concatenate([result[name].reshape(lead + (group.stop - group.start,))
+                             for name, group in features.HML263_LAYOUT.items()], axis=-1)
+    np.testing.assert_array_equal(joined, features_in)
 
 
 def _shape_is(expected):
@@ -145,24 +155,16 @@ CASES = [
     Case("speed_range", TWO(motion_arrays()), lambda x: speed_range(x), _is_float),
     Case("aist_music_tempo", TWO(st.one_of(st.text(max_size=30), st.sampled_from(["mBR0", "mHO5", "mBR٠", "mXX1",
          "gBR_sBM_cAll_d04_mBR0_ch01", "mBR"]))), lambda s: features.aist_music_tempo(s), _is_float),
-    Case("resample", TWO(st.one_of(motion_arrays(), arrays())), lambda x: features.resample(x, 20, 60),
-         owner_xfail="torch (features/resample.py)"),
+    Case("resample", TWO(st.one_of(motion_arrays(), arrays())), lambda x: features.resample(x, 20, 60)),
     Case("resampled_length", TWO(st.one_of(st.integers(-5, 10**6), st.floats(allow_nan=True))),
-         lambda n: features.resampled_length(n, 20, 60), owner_xfail="torch (features/resample.py)"),
-    Case("joints_to_hml263", TWO(motion_arrays(joints=(22,))), lambda x: features.joints_to_hml263(x),
-         owner_xfail="torch (features/humanml3d.py)"),
-    Case("hml263_to_joints", TWO(motion_arrays(last=263)), lambda x: features.hml263_to_joints(x),
-         owner_xfail="torch (features/humanml3d.py)"),
-    Case("recover_root", TWO(motion_arrays(last=263)), lambda x: features.recover_root(x),
-         owner_xfail="torch (features/humanml3d.py)"),
-    Case("canonical_positions", TWO(motion_arrays(joints=(22,))), lambda x: features.canonical_positions(x),
-         owner_xfail="torch (features/humanml3d.py)"),
-    Case("foot_contacts", TWO(motion_arrays(joints=(22,))), lambda x: features.foot_contacts(x),
-         owner_xfail="torch (features/humanml3d.py)"),
-    Case("mean_std", TWO(motion_arrays(last=263)), lambda x: features.mean_std([x]),
-         owner_xfail="torch (features/humanml3d.py)"),
-    Case("split_hml263", TWO(motion_arrays(last=263)), lambda x: features.split_hml263(x),
-         owner_xfail="torch (features/layout.py)"),
+         lambda n: features.resampled_length(n, 20, 60)),
+    Case("joints_to_hml263", TWO(motion_arrays(joints=(22,))), lambda x: features.joints_to_hml263(x)),
+    Case("hml263_to_joints", TWO(motion_arrays(last=263)), lambda x: features.hml263_to_joints(x)),
+    Case("recover_root", TWO(motion_arrays(last=263)), lambda x: features.recover_root(x)),
+    Case("canonical_positions", TWO(motion_arrays(joints=(22,))), lambda x: features.canonical_positions(x)),
+    Case("foot_contacts", TWO(motion_arrays(joints=(22,))), lambda x: features.foot_contacts(x)),
+    Case("mean_std", TWO(motion_arrays(last=263)), lambda x: features.mean_std([x])),
+    Case("split_hml263", TWO(motion_arrays(last=263)), lambda x: features.split_hml263(x), _splits_back, views=True),
     Case("fid", feature_pairs(), lambda a, b: metrics.fid(a, b), _is_float),
     Case("frechet_distance", TWO(arrays(), arrays(), arrays(), arrays()),
          lambda m1, s1, m2, s2: metrics.frechet_distance(m1, s1, m2, s2), _is_float),
@@ -239,7 +241,7 @@ def test_public_function_gives_finite_result_or_parameter_error(case, data):
     if case.undefined_nan and isinstance(result, float) and np.isnan(result):
         assert any(issubclass(w.category, RuntimeWarning) for w in caught), "NaN without a warning"
         return
-    assert _all_finite(result), f"non-finite result {result!r}"
+    assert case.views or _all_finite(result), f"non-finite result {result!r}"
     case.check(result, args)
 
 

@@ -86,19 +86,26 @@ def music_beats(
     import librosa
 
     target_sr = HOP_LENGTH * fps
+    try:
+        beats = _track_beats(librosa, signal, sr, target_sr, variant, start_bpm)
+    except librosa.util.exceptions.ParameterError as error:
+        # e.g. HPSS of a few hundred near-constant samples gives NaN, which the STFT refuses.
+        raise ParameterError(f"cannot track beats in this audio ({error})") from None
+    return np.asarray(beats, dtype=np.int64)
+
+
+def _track_beats(librosa, signal, sr, target_sr, variant, start_bpm):
     if abs(sr - target_sr) > 1e-6:
         signal = librosa.resample(signal, orig_sr=sr, target_sr=target_sr)
     if variant == "bailando":
         _, percussive = librosa.effects.hpss(signal)
         envelope = librosa.onset.onset_strength(y=percussive, sr=target_sr, aggregate=np.median)
-        _, beats = librosa.beat.beat_track(onset_envelope=envelope, sr=target_sr)
-    else:
-        envelope = librosa.onset.onset_strength(y=signal, sr=target_sr)
-        _, beats = librosa.beat.beat_track(
-            onset_envelope=envelope,
-            sr=target_sr,
-            hop_length=HOP_LENGTH,
-            start_bpm=120.0 if start_bpm is None else float(start_bpm),
-            tightness=100,
-        )
-    return np.asarray(beats, dtype=np.int64)
+        return librosa.beat.beat_track(onset_envelope=envelope, sr=target_sr)[1]
+    envelope = librosa.onset.onset_strength(y=signal, sr=target_sr)
+    return librosa.beat.beat_track(
+        onset_envelope=envelope,
+        sr=target_sr,
+        hop_length=HOP_LENGTH,
+        start_bpm=120.0 if start_bpm is None else float(start_bpm),
+        tightness=100,
+    )[1]

@@ -600,8 +600,8 @@ def mean_std(feature_arrays, *, skip_nan: bool = True):
     kept = []
     for index, array in enumerate(feature_arrays):
         array = np.asarray(array)
-        if array.ndim != 2 or array.shape[1] != HML263_DIM:
-            raise ParameterError(f"sequence {index} must have shape (T, {HML263_DIM}), got {array.shape}")
+        if array.ndim != 2 or array.shape[1] != HML263_DIM or array.shape[0] == 0:
+            raise ParameterError(f"sequence {index} must have shape (T >= 1, {HML263_DIM}), got {array.shape}")
         if np.isnan(array).any():
             if not skip_nan:
                 raise ParameterError(f"sequence {index} contains NaN")

@@ -22,6 +22,7 @@ from types import MappingProxyType
 
 import numpy as np
 
+from ..exceptions import ParameterError
 from ..skeleton import HML_NUM_JOINTS
 
 HML263_DIM = 8 + 9 * (HML_NUM_JOINTS - 1) + 3 * HML_NUM_JOINTS
@@ -70,9 +71,12 @@ def split_hml263(features: np.ndarray) -> dict:
         ``rotations_6d (..., T, 21, 6)``, ``local_velocities (..., T, 22, 3)``,
         ``foot_contacts (..., T, 4)``; views into ``features`` where possible.
     """
-    features = np.asarray(features)
-    if features.shape[-1] != HML263_DIM:
-        raise ValueError(f"features must have shape (..., T, {HML263_DIM}), got {features.shape}")
+    try:
+        features = np.asarray(features)
+    except (TypeError, ValueError) as error:  # ragged nested lists
+        raise ParameterError(f"features must be an array of shape (..., T, {HML263_DIM}) ({error})") from None
+    if features.ndim < 2 or features.shape[-1] != HML263_DIM:
+        raise ParameterError(f"features must have shape (..., T, {HML263_DIM}), got {features.shape}")
     lead = features.shape[:-1]
     return {
         name: features[..., group].reshape(lead + _GROUP_SHAPES[name])

@@ -100,6 +100,8 @@ def resample(x, src_fps: float, dst_fps: float, *, method: Method = "auto"):
         array = np.asarray(x)
         if array.ndim == 0 or array.shape[0] == 0:
             raise ParameterError(f"x must have at least one frame along axis 0, got shape {array.shape}")
+        if array.dtype.kind not in "biuf":  # strings, objects, complex: not positions
+            raise ParameterError(f"x must hold real numbers, got dtype {array.dtype}")
         if not np.issubdtype(array.dtype, np.floating):
             array = array.astype(np.float64)
         valid_finite(array, "x")
