@@ -97,8 +97,33 @@ def _bone_paths(parents) -> np.ndarray:
 
 
 _BONE_PATHS = _bone_paths(T2M_PARENTS)
-#: Rest directions of the 21 bones, one (21, 1) column per axis.
-_REST_X, _REST_Y, _REST_Z = T2M_RAW_OFFSETS[1:, :, None].transpose(1, 0, 2)
+_FEET = np.array(LEFT_FOOT_JOINTS + RIGHT_FOOT_JOINTS)
+
+
+def _swing_tables(rest: np.ndarray):
+    """Gather tables of the unscaled swing ``(u.v, u x v)`` for axis-aligned rest directions ``rest (21, 3)``.
+
+    For ``u = s e_a`` every one of the four numbers is ``sign * v[axis]``
+    (sign 0 for the component of ``u x v`` along ``a``).  Returns axes ``(4, 21)``,
+    bone indices ``(4, 21)`` and signs ``(4, 21, 1)``.
+    """
+    axis = np.argmax(np.abs(rest), axis=1)
+    sign = rest[np.arange(len(rest)), axis]
+    if not np.array_equal(np.abs(rest).sum(axis=1), np.ones(len(rest))):
+        raise AssertionError("rest directions must be unit axes")
+    axes = np.zeros((4, len(rest)), dtype=np.intp)
+    signs = np.zeros((4, len(rest)))
+    axes[0], signs[0] = axis, sign
+    for a in range(3):
+        # e_a x v has components -v[a2] along a1 and v[a1] along a2, (a, a1, a2) cyclic.
+        a1, a2 = (a + 1) % 3, (a + 2) % 3
+        bones = axis == a
+        axes[1 + a1, bones], signs[1 + a1, bones] = a2, -sign[bones]
+        axes[1 + a2, bones], signs[1 + a2, bones] = a1, sign[bones]
+    return axes, np.broadcast_to(np.arange(len(rest)), axes.shape), signs[:, :, None]
+
+
+_SWING_AXES, _SWING_BONES, _SWING_SIGNS = _swing_tables(T2M_RAW_OFFSETS[1:])
 #: Shortest bone (m) that still has a direction; real bones are centimetres long.
 _MIN_BONE_LENGTH_M = 1e-6
 #: Frames per block of the per-frame stages of :func:`joints_to_hml263`.  Block
@@ -118,10 +143,6 @@ def _check_variant(variant: str) -> None:
 
 def _blocks(n_frames: int, size: int) -> list:
     return [slice(start, min(start + size, n_frames)) for start in range(0, n_frames, size)]
-
-
-def _unit(vectors: np.ndarray) -> np.ndarray:
-    return vectors / np.sqrt(np.einsum("...i,...i->...", vectors, vectors))[..., None]
 
 
 def _yaw_rotate(cos_a, sin_a, x, z):
@@ -176,12 +197,13 @@ def _swings(directions: np.ndarray):
     Each bone's swing takes its rest direction u onto its direction v:
     ``(1 + u.v, u x v) / sqrt(2 (1 + u.v))``.
     """
-    rx, ry, rz = _REST_X, _REST_Y, _REST_Z
-    vx, vy, vz = directions
-    sw = 1.0 + rx * vx + ry * vy + rz * vz
-    sx, sy, sz = ry * vz - rz * vy, rz * vx - rx * vz, rx * vy - ry * vx
+    # Every rest direction is an axis s * e_a, so u.v and the components of
+    # u x v are single (signed) components of v: one gather, one multiply.
+    parts = directions[_SWING_AXES, _SWING_BONES] * _SWING_SIGNS
+    sw = 1.0 + parts[0]
     scale = 1.0 / np.sqrt(2.0 * np.maximum(sw, 1e-12))
-    sw, sx, sy, sz = sw * scale, sx * scale, sy * scale, sz * scale
+    sw = sw * scale
+    sx, sy, sz = parts[1:] * scale
     opposite = sw < 1e-6
     if np.any(opposite):
         # A bone pointing exactly against its rest direction: any half turn.
@@ -228,14 +250,18 @@ def _heading(positions: np.ndarray, *, swap_hips: bool, smooth: bool) -> np.ndar
             f"direction on frame {frame}: their left-right vector is vertical or zero; expected a body "
             f"with distinct left and right hips and shoulders"
         )
-    across = across / np.sqrt((across * across).sum(axis=0))
-    # cross(+y, across) = (across_z, 0, -across_x): the heading lies in the xz plane.
-    forward = np.zeros((across.shape[1], 3))
-    forward[:, 0] = across[2]
-    forward[:, 2] = -across[0]
+    norm = np.sqrt(across[0] * across[0] + across[1] * across[1] + across[2] * across[2])
+    # cross(+y, across) = (across_z, 0, -across_x): the heading lies in the xz
+    # plane, so only its x and z rows are smoothed and normalised (y stays 0).
+    flat_forward = np.stack([across[2] / norm, -(across[0] / norm)])
     if smooth:
-        forward = gaussian_filter1d(forward, _HEADING_SIGMA_FRAMES, axis=0, mode="nearest")
-    return _unit(forward)
+        flat_forward = gaussian_filter1d(flat_forward, _HEADING_SIGMA_FRAMES, axis=1, mode="nearest")
+    forward_x, forward_z = flat_forward
+    norm = np.sqrt(forward_x * forward_x + forward_z * forward_z)
+    forward = np.zeros((len(forward_x), 3))
+    forward[:, 0] = forward_x / norm
+    forward[:, 2] = forward_z / norm
+    return forward
 
 
 def _raise_short_bone(lengths: np.ndarray, first_frame: int) -> None:
@@ -277,11 +303,16 @@ def _retarget(positions: np.ndarray):
     return out, directions
 
 
-def _contacts(xp, positions, threshold: float):
-    """Foot contacts ``(..., T - 1, 4)`` (bool) of positions ``(..., T, J, 3)`` in namespace ``xp``."""
+def _contacts(xp, x, y, z, threshold: float):
+    """Foot contacts ``(..., T - 1, 4)`` (bool) of the foot joints' coordinates, each ``(..., T, 4)``."""
+    dx, dy, dz = (c[..., 1:, :] - c[..., :-1, :] for c in (x, y, z))
+    return dx * dx + dy * dy + dz * dz < threshold
+
+
+def _feet_contacts(xp, positions, threshold: float):
+    """Foot contacts ``(..., T - 1, 4)`` of positions ``(..., T, J, 3)`` in namespace ``xp``."""
     feet = take(xp, positions, LEFT_FOOT_JOINTS + RIGHT_FOOT_JOINTS, axis=-2)
-    step = feet[..., 1:, :, :] - feet[..., :-1, :, :]
-    return xp.sum(step * step, axis=-1) < threshold
+    return _contacts(xp, feet[..., 0], feet[..., 1], feet[..., 2], threshold)
 
 
 def foot_contacts(positions, *, threshold: float = 0.002):
@@ -305,9 +336,9 @@ def foot_contacts(positions, *, threshold: float = 0.002):
     xp, is_numpy = namespace(positions)
     if is_numpy:
         positions = valid_joints(positions, min_joints=max(RIGHT_FOOT_JOINTS) + 1, min_frames=2, batched=True)
-        return xp.astype(_contacts(xp, xp.astype(positions, xp.float64), threshold), xp.float32)
+        return xp.astype(_feet_contacts(xp, xp.astype(positions, xp.float64), threshold), xp.float32)
     positions = valid_tensor(positions, name="positions", min_ndim=3, last_dim=3, min_frames=2, frame_axis=-3)
-    return xp.astype(_contacts(xp, positions, threshold), positions.dtype)
+    return xp.astype(_feet_contacts(xp, positions, threshold), positions.dtype)
 
 
 def _canonicalize(positions: np.ndarray, *, fixed: bool):
@@ -405,7 +436,9 @@ def joints_to_hml263(
     positions, directions = _canonicalize(_validate_positions(joints, check_up_axis=check_up_axis), fixed=fixed)
     n_out = positions.shape[2] - 1
     features = np.empty((n_out, HML263_DIM), dtype=np.float32)
-    features[:, FOOT_CONTACTS] = _contacts(NUMPY, positions.transpose(2, 1, 0), feet_threshold)
+    # Feet rows (3, 4, T), seen frame-major without a copy.
+    feet = positions[:, _FEET].transpose(0, 2, 1)
+    features[:, FOOT_CONTACTS] = _contacts(NUMPY, feet[0], feet[1], feet[2], feet_threshold)
 
     heading = _heading(positions, swap_hips=not fixed, smooth=True)
     root_rot = qbetween(heading, np.broadcast_to(_FORWARD, heading.shape))
