@@ -31,6 +31,22 @@ def qmul_parts(q, r):
     )
 
 
+def qmul_conj_parts(q, r):
+    """Components of ``conj(q) * r``, without forming ``conj(q)``.
+
+    The same roundings as :func:`qmul_parts` of the negated vector part
+    (``a - (-b)`` is ``a + b`` exactly), one negation pass fewer.
+    """
+    w1, x1, y1, z1 = q
+    w2, x2, y2, z2 = r
+    return (
+        w1 * w2 + x1 * x2 + y1 * y2 + z1 * z2,
+        w1 * x2 - x1 * w2 - y1 * z2 + z1 * y2,
+        w1 * y2 + x1 * z2 - y1 * w2 - z1 * x2,
+        w1 * z2 - x1 * y2 + y1 * x2 - z1 * w2,
+    )
+
+
 def cont6d_parts(q, two_s=2.0):
     """6D rotation (first two matrix columns) of quaternion components ``(w, x, y, z)``.
 
@@ -38,12 +54,13 @@ def cont6d_parts(q, two_s=2.0):
     Returns the six components ``R[0, 0], R[1, 0], R[2, 0], R[0, 1], R[1, 1], R[2, 1]``.
     """
     w, x, y, z = q
+    xy, zw, zz = x * y, z * w, z * z
     return (
-        1.0 - two_s * (y * y + z * z),
-        two_s * (x * y + z * w),
+        1.0 - two_s * (y * y + zz),
+        two_s * (xy + zw),
         two_s * (x * z - y * w),
-        two_s * (x * y - z * w),
-        1.0 - two_s * (x * x + z * z),
+        two_s * (xy - zw),
+        1.0 - two_s * (x * x + zz),
         two_s * (y * z + x * w),
     )
 

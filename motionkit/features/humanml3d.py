@@ -33,7 +33,7 @@ from scipy.ndimage import gaussian_filter1d
 
 from ..exceptions import ParameterError
 from .._array_api import NUMPY, masked, namespace, take, valid_frame_mask, valid_tensor
-from ..rotations import cont6d_parts, qbetween, qinv, qmul, qmul_parts
+from ..rotations import cont6d_parts, qbetween, qinv, qmul, qmul_conj_parts
 from ..skeleton import (
     FACE_JOINTS,
     HML_NUM_JOINTS,
@@ -225,13 +225,11 @@ def _local_rotations_6d(directions: np.ndarray, root_rot: np.ndarray, ik_parent:
     index = np.maximum(ik_parent, 1) - 1
     from_root = ik_parent < 0
     parent = []
-    for axis, (swing_component, root_component) in enumerate(zip(swing, root_rot.T)):
+    for swing_component, root_component in zip(swing, root_rot.T):
         component = swing_component[index]
         component[from_root] = root_component
-        if axis:  # the conjugate
-            np.negative(component, out=component)
         parent.append(component)
-    return cont6d_parts(qmul_parts(parent, swing))
+    return cont6d_parts(qmul_conj_parts(parent, swing))
 
 
 def _heading(positions: np.ndarray, *, swap_hips: bool, smooth: bool) -> np.ndarray:
