@@ -296,8 +296,7 @@ def _retarget(positions: np.ndarray):
         np.divide(bones, lengths, out=directions[:, :, block])
         # Each joint = scaled root + the sum of the bones on its path from the root.
         joints = _BONE_PATHS @ (directions[:, :, block] * HML_TARGET_BONE_LENGTHS[1:, None])
-        joints += chunk[:, :1] * root_scale
-        out[:, :, block] = joints
+        np.add(joints, chunk[:, :1] * root_scale, out=out[:, :, block])
     return out, directions
 
 
@@ -434,9 +433,9 @@ def joints_to_hml263(
     positions, directions = _canonicalize(_validate_positions(joints, check_up_axis=check_up_axis), fixed=fixed)
     n_out = positions.shape[2] - 1
     features = np.empty((n_out, HML263_DIM), dtype=np.float32)
-    # Feet rows (3, 4, T), seen frame-major without a copy.
-    feet = positions[:, _FEET].transpose(0, 2, 1)
-    features[:, FOOT_CONTACTS] = _contacts(NUMPY, feet[0], feet[1], feet[2], feet_threshold)
+    # The feet rows (3, 4, T, 1): frames on axis -2 as _contacts expects, and contiguous.
+    feet = positions[:, _FEET, :, None]
+    features[:, FOOT_CONTACTS] = _contacts(NUMPY, feet[0], feet[1], feet[2], feet_threshold)[..., 0].T
 
     heading = _heading(positions, swap_hips=not fixed, smooth=True)
     root_rot = qbetween(heading, np.broadcast_to(_FORWARD, heading.shape))
@@ -507,13 +506,25 @@ def _recover_root(xp, data, variant: str):
     return half_angle, cos_a, sin_a, (root_x, data[..., 3], root_z)
 
 
+def _body_coordinates(xp, ric, cos_a, sin_a, root):
+    """x, y, z ``(..., T, 21)`` of joints 1..21 from RIC channels ``(..., T, 63)``, the heading yaw and the root."""
+    ric = xp.reshape(ric, tuple(ric.shape[:-1]) + (HML_NUM_JOINTS - 1, 3))
+    root_x, _, root_z = root
+    turned_x, turned_z = _yaw_rotate(cos_a[..., None], sin_a[..., None], ric[..., 0], ric[..., 2])
+    return turned_x + root_x[..., None], ric[..., 1], turned_z + root_z[..., None]
+
+
 def _place_joints(xp, ric, cos_a, sin_a, root):
     """Joints ``(..., T, 22, 3)`` from RIC channels ``(..., T, 63)``, the heading yaw and the root x, y, z."""
-    ric = xp.reshape(ric, tuple(ric.shape[:-1]) + (HML_NUM_JOINTS - 1, 3))
-    root_x, root_y, root_z = root
-    turned_x, turned_z = _yaw_rotate(cos_a[..., None], sin_a[..., None], ric[..., 0], ric[..., 2])
-    body = xp.stack([turned_x + root_x[..., None], ric[..., 1], turned_z + root_z[..., None]], axis=-1)
-    return xp.concat([xp.stack([root_x, root_y, root_z], axis=-1)[..., None, :], body], axis=-2)
+    body = xp.stack(_body_coordinates(xp, ric, cos_a, sin_a, root), axis=-1)
+    return xp.concat([xp.stack(root, axis=-1)[..., None, :], body], axis=-2)
+
+
+def _place_joints_into(out, ric, cos_a, sin_a, root) -> None:
+    """:func:`_place_joints` for numpy, written straight into ``out (..., T, 22, 3)`` (no stacked temporaries)."""
+    for axis, (root_c, body_c) in enumerate(zip(root, _body_coordinates(NUMPY, ric, cos_a, sin_a, root))):
+        out[..., 0, axis] = root_c
+        out[..., 1:, axis] = body_c
 
 
 def _valid_input(features):
@@ -599,9 +610,8 @@ def hml263_to_joints(features, *, variant: Variant = "humanml3d", lengths=None, 
         data = flat_in[start : start + sequences, :, : RIC_POSITIONS.stop].astype(np.float64)
         _, cos_a, sin_a, root = _recover_root(xp, data[..., : ROOT_HEIGHT.stop], variant)
         for block in _blocks(n_frames, _INVERSE_BLOCK_FRAMES):
-            joints[start : start + sequences, block] = _place_joints(
-                xp, data[:, block, RIC_POSITIONS], cos_a[:, block], sin_a[:, block], tuple(r[:, block] for r in root)
-            )
+            _place_joints_into(joints[start : start + sequences, block], data[:, block, RIC_POSITIONS],
+                               cos_a[:, block], sin_a[:, block], tuple(r[:, block] for r in root))
     joints = joints.reshape(array.shape[:-1] + (HML_NUM_JOINTS, 3))
     return masked(xp, joints, valid, trailing=2)
 
