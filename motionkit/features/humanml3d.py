@@ -33,7 +33,7 @@ from scipy.ndimage import gaussian_filter1d
 
 from ..exceptions import ParameterError
 from .._array_api import NUMPY, masked, namespace, take, valid_frame_mask, valid_tensor
-from ..rotations import cont6d_parts, qbetween, qinv, qmul, qmul_conj_parts
+from ..rotations import cont6d_parts, qbetween, qinv, qmul_conj_parts, qmul_parts
 from ..skeleton import (
     FACE_JOINTS,
     HML_NUM_JOINTS,
@@ -98,6 +98,9 @@ def _bone_paths(parents) -> np.ndarray:
 
 _BONE_PATHS = _bone_paths(T2M_PARENTS)
 _FEET = np.array(LEFT_FOOT_JOINTS + RIGHT_FOOT_JOINTS)
+#: Bones (index = joint - 1) of the leg whose length sets the root scale, and the target's length of it.
+_LEG_BONES = np.array(LEG_LENGTH_JOINTS) - 1
+_TARGET_LEG = float(HML_TARGET_BONE_LENGTHS[list(LEG_LENGTH_JOINTS)].sum())
 
 
 def _swing_tables(rest: np.ndarray):
@@ -164,7 +167,8 @@ def _validate_positions(joints, *, check_up_axis: bool) -> np.ndarray:
     """Validate ``(T, J, 3)`` input and return it component-major, ``(3, 22, T)`` float64."""
     positions = valid_joints(joints, min_joints=HML_NUM_JOINTS, min_frames=2)
     frame0 = positions[0].astype(np.float64)
-    right_leg = np.linalg.norm(frame0[5] - frame0[2]) + np.linalg.norm(frame0[8] - frame0[5])
+    thigh, shin = frame0[5] - frame0[2], frame0[8] - frame0[5]
+    right_leg = float(np.sqrt(thigh @ thigh) + np.sqrt(shin @ shin))
     low, high = _LEG_LENGTH_RANGE_M
     if right_leg > high:
         raise ParameterError(
@@ -205,7 +209,7 @@ def _swings(directions: np.ndarray):
     sw = sw * scale
     sx, sy, sz = parts[1:] * scale
     opposite = sw < 1e-6
-    if np.any(opposite):
+    if opposite.any():
         # A bone pointing exactly against its rest direction: any half turn.
         rest = np.broadcast_to(T2M_RAW_OFFSETS[1:, None, :], opposite.shape + (3,))[opposite]
         sw[opposite], sx[opposite], sy[opposite], sz[opposite] = qbetween(
@@ -241,7 +245,7 @@ def _heading(positions: np.ndarray, *, swap_hips: bool, smooth: bool) -> np.ndar
         hips = -hips
     across = hips + positions[:, r_shoulder] - positions[:, l_shoulder]
     flat = across[0] * across[0] + across[2] * across[2]
-    if not np.all(flat > _MIN_BONE_LENGTH_M**2):
+    if not (flat > _MIN_BONE_LENGTH_M**2).all():
         frame = int(np.flatnonzero(~(flat > _MIN_BONE_LENGTH_M**2))[0])
         raise ParameterError(
             f"hips and shoulders (joints {l_hip}, {r_hip}, {l_shoulder}, {r_shoulder}) give no facing "
@@ -284,15 +288,14 @@ def _retarget(positions: np.ndarray):
     """
     out = np.empty_like(positions)
     directions = np.empty((3, HML_NUM_JOINTS - 1, positions.shape[2]))
-    tgt_leg = sum(HML_TARGET_BONE_LENGTHS[j] for j in LEG_LENGTH_JOINTS)
     for block in _blocks(positions.shape[2], _FORWARD_BLOCK_FRAMES):
         chunk = positions[:, :, block]
         bones = chunk[:, 1:] - chunk[:, T2M_PARENTS[1:]]
         lengths = np.sqrt((bones * bones).sum(axis=0))
-        if not np.all(lengths >= _MIN_BONE_LENGTH_M):
+        if not (lengths >= _MIN_BONE_LENGTH_M).all():
             _raise_short_bone(lengths, block.start)
         if block.start == 0:
-            root_scale = tgt_leg / sum(lengths[j - 1, 0] for j in LEG_LENGTH_JOINTS)
+            root_scale = _TARGET_LEG / lengths[_LEG_BONES, 0].sum()
         np.divide(bones, lengths, out=directions[:, :, block])
         # Each joint = scaled root + the sum of the bones on its path from the root.
         joints = _BONE_PATHS @ (directions[:, :, block] * HML_TARGET_BONE_LENGTHS[1:, None])
@@ -354,7 +357,7 @@ def _canonicalize(positions: np.ndarray, *, fixed: bool):
         # The reference turns frame 0 with the *unsmoothed, correctly ordered*
         # heading, and the IK with the smoothed, swapped one.
         face_direction = _heading(positions[:, :, :1], swap_hips=False, smooth=False)[0]
-    cos_a, sin_a = _yaw_cos_sin(qbetween(face_direction, _FORWARD))
+    cos_a, sin_a = _yaw_cos_sin(_yaw_between(face_direction[None])[0])
     for array in (positions, directions):
         for block in _blocks(array.shape[2], _FORWARD_BLOCK_FRAMES):
             array[0, :, block], array[2, :, block] = _yaw_rotate(cos_a, sin_a, array[0, :, block], array[2, :, block])
@@ -438,9 +441,9 @@ def joints_to_hml263(
     features[:, FOOT_CONTACTS] = _contacts(NUMPY, feet[0], feet[1], feet[2], feet_threshold)[..., 0].T
 
     heading = _heading(positions, swap_hips=not fixed, smooth=True)
-    root_rot = qbetween(heading, np.broadcast_to(_FORWARD, heading.shape))
+    root_rot = _yaw_between(heading)
     root_rot[0] = (1.0, 0.0, 0.0, 0.0)
-    heading_change = qmul(root_rot[1:], qinv(root_rot[:-1]))
+    heading_change = np.stack(qmul_parts(root_rot[1:].T, qinv(root_rot[:-1]).T), axis=1)
     if fixed:
         heading_change = np.where(heading_change[:, :1] < 0, -heading_change, heading_change)
     features[:, ROOT_ROT_VELOCITY] = np.arcsin(np.clip(heading_change[:, 2:3], -1.0, 1.0))
@@ -480,6 +483,27 @@ def _encode_block(positions, directions, root_rot, cos_a, sin_a, ik_parent, bloc
     velocity = features[:, LOCAL_VELOCITIES].reshape(n, HML_NUM_JOINTS, 3)
     velocity_x, velocity_z = _yaw_rotate(cos_a, sin_a, step[0], step[2])
     velocity[:, :, 0], velocity[:, :, 1], velocity[:, :, 2] = velocity_x.T, step[1].T, velocity_z.T
+
+
+def _yaw_between(heading: np.ndarray) -> np.ndarray:
+    """``qbetween(heading, +Z)`` for unit headings ``(T, 3)`` with y = 0, with the same roundings.
+
+    With ``v0 = (x, 0, z)`` and ``v1 = +Z`` every term of qbetween's cross and
+    dot products that holds a zero drops out exactly: ``w = sqrt(x^2 + z^2) + z``,
+    the y component is ``-x``, x and z are 0, and the norm is ``sqrt(w^2 + y^2)``.
+    A heading exactly along -Z (no shortest arc) goes through :func:`qbetween`.
+    """
+    x, z = heading[:, 0], heading[:, 2]
+    squared = x * x + z * z
+    w = np.sqrt(squared) + z
+    y = -x
+    norm = np.sqrt(w * w + y * y)
+    if not (norm >= 1e-12 * np.maximum(1.0, squared)).all():
+        return qbetween(heading, np.broadcast_to(_FORWARD, heading.shape))
+    quat = np.zeros((len(heading), 4))
+    quat[:, 0] = w / norm
+    quat[:, 2] = y / norm
+    return quat
 
 
 def _yaw_cos_sin(quaternions):
