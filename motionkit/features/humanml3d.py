@@ -358,9 +358,9 @@ def _canonicalize(positions: np.ndarray, *, fixed: bool):
         # heading, and the IK with the smoothed, swapped one.
         face_direction = _heading(positions[:, :, :1], swap_hips=False, smooth=False)[0]
     cos_a, sin_a = _yaw_cos_sin(_yaw_between(face_direction[None])[0])
+    # Whole rows: a scalar turn is a few passes over contiguous memory, faster than in blocks.
     for array in (positions, directions):
-        for block in _blocks(array.shape[2], _FORWARD_BLOCK_FRAMES):
-            array[0, :, block], array[2, :, block] = _yaw_rotate(cos_a, sin_a, array[0, :, block], array[2, :, block])
+        array[0], array[2] = _yaw_rotate(cos_a, sin_a, array[0], array[2])
     return positions, directions
 
 
