@@ -33,7 +33,7 @@ from scipy.ndimage import gaussian_filter1d
 
 from ..exceptions import ParameterError
 from .._array_api import NUMPY, masked, namespace, take, valid_frame_mask, valid_tensor
-from ..rotations import cont6d_parts, qbetween, qinv, qmul, qmul_parts
+from ..rotations import cont6d_parts, qbetween, qinv, qmul_conj_parts, qmul_parts
 from ..skeleton import (
     FACE_JOINTS,
     HML_NUM_JOINTS,
@@ -97,8 +97,36 @@ def _bone_paths(parents) -> np.ndarray:
 
 
 _BONE_PATHS = _bone_paths(T2M_PARENTS)
-#: Rest directions of the 21 bones, one (21, 1) column per axis.
-_REST_X, _REST_Y, _REST_Z = T2M_RAW_OFFSETS[1:, :, None].transpose(1, 0, 2)
+_FEET = np.array(LEFT_FOOT_JOINTS + RIGHT_FOOT_JOINTS)
+#: Bones (index = joint - 1) of the leg whose length sets the root scale, and the target's length of it.
+_LEG_BONES = np.array(LEG_LENGTH_JOINTS) - 1
+_TARGET_LEG = float(HML_TARGET_BONE_LENGTHS[list(LEG_LENGTH_JOINTS)].sum())
+
+
+def _swing_tables(rest: np.ndarray):
+    """Gather tables of the unscaled swing ``(u.v, u x v)`` for axis-aligned rest directions ``rest (21, 3)``.
+
+    For ``u = s e_a`` every one of the four numbers is ``sign * v[axis]``
+    (sign 0 for the component of ``u x v`` along ``a``).  Returns axes ``(4, 21)``,
+    bone indices ``(4, 21)`` and signs ``(4, 21, 1)``.
+    """
+    axis = np.argmax(np.abs(rest), axis=1)
+    sign = rest[np.arange(len(rest)), axis]
+    if not np.array_equal(np.abs(rest).sum(axis=1), np.ones(len(rest))):
+        raise AssertionError("rest directions must be unit axes")
+    axes = np.zeros((4, len(rest)), dtype=np.intp)
+    signs = np.zeros((4, len(rest)))
+    axes[0], signs[0] = axis, sign
+    for a in range(3):
+        # e_a x v has components -v[a2] along a1 and v[a1] along a2, (a, a1, a2) cyclic.
+        a1, a2 = (a + 1) % 3, (a + 2) % 3
+        bones = axis == a
+        axes[1 + a1, bones], signs[1 + a1, bones] = a2, -sign[bones]
+        axes[1 + a2, bones], signs[1 + a2, bones] = a1, sign[bones]
+    return axes, np.broadcast_to(np.arange(len(rest)), axes.shape), signs[:, :, None]
+
+
+_SWING_AXES, _SWING_BONES, _SWING_SIGNS = _swing_tables(T2M_RAW_OFFSETS[1:])
 #: Shortest bone (m) that still has a direction; real bones are centimetres long.
 _MIN_BONE_LENGTH_M = 1e-6
 #: Frames per block of the per-frame stages of :func:`joints_to_hml263`.  Block
@@ -120,10 +148,6 @@ def _blocks(n_frames: int, size: int) -> list:
     return [slice(start, min(start + size, n_frames)) for start in range(0, n_frames, size)]
 
 
-def _unit(vectors: np.ndarray) -> np.ndarray:
-    return vectors / np.sqrt(np.einsum("...i,...i->...", vectors, vectors))[..., None]
-
-
 def _yaw_rotate(cos_a, sin_a, x, z):
     """x and z components of vectors turned about +y by the angle of (cos, sin).
 
@@ -143,7 +167,8 @@ def _validate_positions(joints, *, check_up_axis: bool) -> np.ndarray:
     """Validate ``(T, J, 3)`` input and return it component-major, ``(3, 22, T)`` float64."""
     positions = valid_joints(joints, min_joints=HML_NUM_JOINTS, min_frames=2)
     frame0 = positions[0].astype(np.float64)
-    right_leg = np.linalg.norm(frame0[5] - frame0[2]) + np.linalg.norm(frame0[8] - frame0[5])
+    thigh, shin = frame0[5] - frame0[2], frame0[8] - frame0[5]
+    right_leg = float(np.sqrt(thigh @ thigh) + np.sqrt(shin @ shin))
     low, high = _LEG_LENGTH_RANGE_M
     if right_leg > high:
         raise ParameterError(
@@ -176,14 +201,15 @@ def _swings(directions: np.ndarray):
     Each bone's swing takes its rest direction u onto its direction v:
     ``(1 + u.v, u x v) / sqrt(2 (1 + u.v))``.
     """
-    rx, ry, rz = _REST_X, _REST_Y, _REST_Z
-    vx, vy, vz = directions
-    sw = 1.0 + rx * vx + ry * vy + rz * vz
-    sx, sy, sz = ry * vz - rz * vy, rz * vx - rx * vz, rx * vy - ry * vx
+    # Every rest direction is an axis s * e_a, so u.v and the components of
+    # u x v are single (signed) components of v: one gather, one multiply.
+    parts = directions[_SWING_AXES, _SWING_BONES] * _SWING_SIGNS
+    sw = 1.0 + parts[0]
     scale = 1.0 / np.sqrt(2.0 * np.maximum(sw, 1e-12))
-    sw, sx, sy, sz = sw * scale, sx * scale, sy * scale, sz * scale
+    sw = sw * scale
+    sx, sy, sz = parts[1:] * scale
     opposite = sw < 1e-6
-    if np.any(opposite):
+    if opposite.any():
         # A bone pointing exactly against its rest direction: any half turn.
         rest = np.broadcast_to(T2M_RAW_OFFSETS[1:, None, :], opposite.shape + (3,))[opposite]
         sw[opposite], sx[opposite], sy[opposite], sz[opposite] = qbetween(
@@ -203,13 +229,11 @@ def _local_rotations_6d(directions: np.ndarray, root_rot: np.ndarray, ik_parent:
     index = np.maximum(ik_parent, 1) - 1
     from_root = ik_parent < 0
     parent = []
-    for axis, (swing_component, root_component) in enumerate(zip(swing, root_rot.T)):
+    for swing_component, root_component in zip(swing, root_rot.T):
         component = swing_component[index]
         component[from_root] = root_component
-        if axis:  # the conjugate
-            np.negative(component, out=component)
         parent.append(component)
-    return cont6d_parts(qmul_parts(parent, swing))
+    return cont6d_parts(qmul_conj_parts(parent, swing))
 
 
 def _heading(positions: np.ndarray, *, swap_hips: bool, smooth: bool) -> np.ndarray:
@@ -221,21 +245,25 @@ def _heading(positions: np.ndarray, *, swap_hips: bool, smooth: bool) -> np.ndar
         hips = -hips
     across = hips + positions[:, r_shoulder] - positions[:, l_shoulder]
     flat = across[0] * across[0] + across[2] * across[2]
-    if not np.all(flat > _MIN_BONE_LENGTH_M**2):
+    if not (flat > _MIN_BONE_LENGTH_M**2).all():
         frame = int(np.flatnonzero(~(flat > _MIN_BONE_LENGTH_M**2))[0])
         raise ParameterError(
             f"hips and shoulders (joints {l_hip}, {r_hip}, {l_shoulder}, {r_shoulder}) give no facing "
             f"direction on frame {frame}: their left-right vector is vertical or zero; expected a body "
             f"with distinct left and right hips and shoulders"
         )
-    across = across / np.sqrt((across * across).sum(axis=0))
-    # cross(+y, across) = (across_z, 0, -across_x): the heading lies in the xz plane.
-    forward = np.zeros((across.shape[1], 3))
-    forward[:, 0] = across[2]
-    forward[:, 2] = -across[0]
+    norm = np.sqrt(across[0] * across[0] + across[1] * across[1] + across[2] * across[2])
+    # cross(+y, across) = (across_z, 0, -across_x): the heading lies in the xz
+    # plane, so only its x and z rows are smoothed and normalised (y stays 0).
+    flat_forward = np.stack([across[2] / norm, -(across[0] / norm)])
     if smooth:
-        forward = gaussian_filter1d(forward, _HEADING_SIGMA_FRAMES, axis=0, mode="nearest")
-    return _unit(forward)
+        flat_forward = gaussian_filter1d(flat_forward, _HEADING_SIGMA_FRAMES, axis=1, mode="nearest")
+    forward_x, forward_z = flat_forward
+    norm = np.sqrt(forward_x * forward_x + forward_z * forward_z)
+    forward = np.zeros((len(forward_x), 3))
+    forward[:, 0] = forward_x / norm
+    forward[:, 2] = forward_z / norm
+    return forward
 
 
 def _raise_short_bone(lengths: np.ndarray, first_frame: int) -> None:
@@ -260,28 +288,31 @@ def _retarget(positions: np.ndarray):
     """
     out = np.empty_like(positions)
     directions = np.empty((3, HML_NUM_JOINTS - 1, positions.shape[2]))
-    tgt_leg = sum(HML_TARGET_BONE_LENGTHS[j] for j in LEG_LENGTH_JOINTS)
     for block in _blocks(positions.shape[2], _FORWARD_BLOCK_FRAMES):
         chunk = positions[:, :, block]
         bones = chunk[:, 1:] - chunk[:, T2M_PARENTS[1:]]
         lengths = np.sqrt((bones * bones).sum(axis=0))
-        if not np.all(lengths >= _MIN_BONE_LENGTH_M):
+        if not (lengths >= _MIN_BONE_LENGTH_M).all():
             _raise_short_bone(lengths, block.start)
         if block.start == 0:
-            root_scale = tgt_leg / sum(lengths[j - 1, 0] for j in LEG_LENGTH_JOINTS)
+            root_scale = _TARGET_LEG / lengths[_LEG_BONES, 0].sum()
         np.divide(bones, lengths, out=directions[:, :, block])
         # Each joint = scaled root + the sum of the bones on its path from the root.
         joints = _BONE_PATHS @ (directions[:, :, block] * HML_TARGET_BONE_LENGTHS[1:, None])
-        joints += chunk[:, :1] * root_scale
-        out[:, :, block] = joints
+        np.add(joints, chunk[:, :1] * root_scale, out=out[:, :, block])
     return out, directions
 
 
-def _contacts(xp, positions, threshold: float):
-    """Foot contacts ``(..., T - 1, 4)`` (bool) of positions ``(..., T, J, 3)`` in namespace ``xp``."""
+def _contacts(xp, x, y, z, threshold: float):
+    """Foot contacts ``(..., T - 1, 4)`` (bool) of the foot joints' coordinates, each ``(..., T, 4)``."""
+    dx, dy, dz = (c[..., 1:, :] - c[..., :-1, :] for c in (x, y, z))
+    return dx * dx + dy * dy + dz * dz < threshold
+
+
+def _feet_contacts(xp, positions, threshold: float):
+    """Foot contacts ``(..., T - 1, 4)`` of positions ``(..., T, J, 3)`` in namespace ``xp``."""
     feet = take(xp, positions, LEFT_FOOT_JOINTS + RIGHT_FOOT_JOINTS, axis=-2)
-    step = feet[..., 1:, :, :] - feet[..., :-1, :, :]
-    return xp.sum(step * step, axis=-1) < threshold
+    return _contacts(xp, feet[..., 0], feet[..., 1], feet[..., 2], threshold)
 
 
 def foot_contacts(positions, *, threshold: float = 0.002):
@@ -305,9 +336,9 @@ def foot_contacts(positions, *, threshold: float = 0.002):
     xp, is_numpy = namespace(positions)
     if is_numpy:
         positions = valid_joints(positions, min_joints=max(RIGHT_FOOT_JOINTS) + 1, min_frames=2, batched=True)
-        return xp.astype(_contacts(xp, xp.astype(positions, xp.float64), threshold), xp.float32)
+        return xp.astype(_feet_contacts(xp, xp.astype(positions, xp.float64), threshold), xp.float32)
     positions = valid_tensor(positions, name="positions", min_ndim=3, last_dim=3, min_frames=2, frame_axis=-3)
-    return xp.astype(_contacts(xp, positions, threshold), positions.dtype)
+    return xp.astype(_feet_contacts(xp, positions, threshold), positions.dtype)
 
 
 def _canonicalize(positions: np.ndarray, *, fixed: bool):
@@ -326,10 +357,10 @@ def _canonicalize(positions: np.ndarray, *, fixed: bool):
         # The reference turns frame 0 with the *unsmoothed, correctly ordered*
         # heading, and the IK with the smoothed, swapped one.
         face_direction = _heading(positions[:, :, :1], swap_hips=False, smooth=False)[0]
-    cos_a, sin_a = _yaw_cos_sin(qbetween(face_direction, _FORWARD))
+    cos_a, sin_a = _yaw_cos_sin(_yaw_between(face_direction[None])[0])
+    # Whole rows: a scalar turn is a few passes over contiguous memory, faster than in blocks.
     for array in (positions, directions):
-        for block in _blocks(array.shape[2], _FORWARD_BLOCK_FRAMES):
-            array[0, :, block], array[2, :, block] = _yaw_rotate(cos_a, sin_a, array[0, :, block], array[2, :, block])
+        array[0], array[2] = _yaw_rotate(cos_a, sin_a, array[0], array[2])
     return positions, directions
 
 
@@ -405,12 +436,14 @@ def joints_to_hml263(
     positions, directions = _canonicalize(_validate_positions(joints, check_up_axis=check_up_axis), fixed=fixed)
     n_out = positions.shape[2] - 1
     features = np.empty((n_out, HML263_DIM), dtype=np.float32)
-    features[:, FOOT_CONTACTS] = _contacts(NUMPY, positions.transpose(2, 1, 0), feet_threshold)
+    # The feet rows (3, 4, T, 1): frames on axis -2 as _contacts expects, and contiguous.
+    feet = positions[:, _FEET, :, None]
+    features[:, FOOT_CONTACTS] = _contacts(NUMPY, feet[0], feet[1], feet[2], feet_threshold)[..., 0].T
 
     heading = _heading(positions, swap_hips=not fixed, smooth=True)
-    root_rot = qbetween(heading, np.broadcast_to(_FORWARD, heading.shape))
+    root_rot = _yaw_between(heading)
     root_rot[0] = (1.0, 0.0, 0.0, 0.0)
-    heading_change = qmul(root_rot[1:], qinv(root_rot[:-1]))
+    heading_change = np.stack(qmul_parts(root_rot[1:].T, qinv(root_rot[:-1]).T), axis=1)
     if fixed:
         heading_change = np.where(heading_change[:, :1] < 0, -heading_change, heading_change)
     features[:, ROOT_ROT_VELOCITY] = np.arcsin(np.clip(heading_change[:, 2:3], -1.0, 1.0))
@@ -452,6 +485,27 @@ def _encode_block(positions, directions, root_rot, cos_a, sin_a, ik_parent, bloc
     velocity[:, :, 0], velocity[:, :, 1], velocity[:, :, 2] = velocity_x.T, step[1].T, velocity_z.T
 
 
+def _yaw_between(heading: np.ndarray) -> np.ndarray:
+    """``qbetween(heading, +Z)`` for unit headings ``(T, 3)`` with y = 0, with the same roundings.
+
+    With ``v0 = (x, 0, z)`` and ``v1 = +Z`` every term of qbetween's cross and
+    dot products that holds a zero drops out exactly: ``w = sqrt(x^2 + z^2) + z``,
+    the y component is ``-x``, x and z are 0, and the norm is ``sqrt(w^2 + y^2)``.
+    A heading exactly along -Z (no shortest arc) goes through :func:`qbetween`.
+    """
+    x, z = heading[:, 0], heading[:, 2]
+    squared = x * x + z * z
+    w = np.sqrt(squared) + z
+    y = -x
+    norm = np.sqrt(w * w + y * y)
+    if not (norm >= 1e-12 * np.maximum(1.0, squared)).all():
+        return qbetween(heading, np.broadcast_to(_FORWARD, heading.shape))
+    quat = np.zeros((len(heading), 4))
+    quat[:, 0] = w / norm
+    quat[:, 2] = y / norm
+    return quat
+
+
 def _yaw_cos_sin(quaternions):
     """cos and sin of the angle of yaw quaternions ``(w, 0, y, 0)``."""
     w, y = quaternions[..., 0], quaternions[..., 2]
@@ -476,13 +530,25 @@ def _recover_root(xp, data, variant: str):
     return half_angle, cos_a, sin_a, (root_x, data[..., 3], root_z)
 
 
+def _body_coordinates(xp, ric, cos_a, sin_a, root):
+    """x, y, z ``(..., T, 21)`` of joints 1..21 from RIC channels ``(..., T, 63)``, the heading yaw and the root."""
+    ric = xp.reshape(ric, tuple(ric.shape[:-1]) + (HML_NUM_JOINTS - 1, 3))
+    root_x, _, root_z = root
+    turned_x, turned_z = _yaw_rotate(cos_a[..., None], sin_a[..., None], ric[..., 0], ric[..., 2])
+    return turned_x + root_x[..., None], ric[..., 1], turned_z + root_z[..., None]
+
+
 def _place_joints(xp, ric, cos_a, sin_a, root):
     """Joints ``(..., T, 22, 3)`` from RIC channels ``(..., T, 63)``, the heading yaw and the root x, y, z."""
-    ric = xp.reshape(ric, tuple(ric.shape[:-1]) + (HML_NUM_JOINTS - 1, 3))
-    root_x, root_y, root_z = root
-    turned_x, turned_z = _yaw_rotate(cos_a[..., None], sin_a[..., None], ric[..., 0], ric[..., 2])
-    body = xp.stack([turned_x + root_x[..., None], ric[..., 1], turned_z + root_z[..., None]], axis=-1)
-    return xp.concat([xp.stack([root_x, root_y, root_z], axis=-1)[..., None, :], body], axis=-2)
+    body = xp.stack(_body_coordinates(xp, ric, cos_a, sin_a, root), axis=-1)
+    return xp.concat([xp.stack(root, axis=-1)[..., None, :], body], axis=-2)
+
+
+def _place_joints_into(out, ric, cos_a, sin_a, root) -> None:
+    """:func:`_place_joints` for numpy, written straight into ``out (..., T, 22, 3)`` (no stacked temporaries)."""
+    for axis, (root_c, body_c) in enumerate(zip(root, _body_coordinates(NUMPY, ric, cos_a, sin_a, root))):
+        out[..., 0, axis] = root_c
+        out[..., 1:, axis] = body_c
 
 
 def _valid_input(features):
@@ -568,9 +634,8 @@ def hml263_to_joints(features, *, variant: Variant = "humanml3d", lengths=None, 
         data = flat_in[start : start + sequences, :, : RIC_POSITIONS.stop].astype(np.float64)
         _, cos_a, sin_a, root = _recover_root(xp, data[..., : ROOT_HEIGHT.stop], variant)
         for block in _blocks(n_frames, _INVERSE_BLOCK_FRAMES):
-            joints[start : start + sequences, block] = _place_joints(
-                xp, data[:, block, RIC_POSITIONS], cos_a[:, block], sin_a[:, block], tuple(r[:, block] for r in root)
-            )
+            _place_joints_into(joints[start : start + sequences, block], data[:, block, RIC_POSITIONS],
+                               cos_a[:, block], sin_a[:, block], tuple(r[:, block] for r in root))
     joints = joints.reshape(array.shape[:-1] + (HML_NUM_JOINTS, 3))
     return masked(xp, joints, valid, trailing=2)
 
