@@ -426,9 +426,13 @@ def joints_to_hml263(
 
     Examples
     --------
-    >>> feats = joints_to_hml263(joints_20fps)          # doctest: +SKIP
-    >>> feats.shape
-    (T - 1, 263)
+    >>> from motionkit.synthetic import walking
+    >>> joints_20fps = walking(120)               # (120, 22, 3) metres, y-up, 20 FPS
+    >>> features = joints_to_hml263(joints_20fps)
+    >>> features.shape, features.dtype
+    ((119, 263), dtype('float32'))
+    >>> hml263_to_joints(features).shape          # back to positions, one frame fewer
+    (119, 22, 3)
     """
     _check_variant(variant)
     fixed = variant == "fixed"
