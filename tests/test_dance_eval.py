@@ -185,7 +185,7 @@ def test_cli_table_and_csv(folders):
     "make_args, message",
     [
         (lambda gt, pred, music, tmp: ["--pred", tmp / "missing"], "not found"),
-        (lambda gt, pred, music, tmp: ["--pred", pred, "--music", tmp, "--metric", "bas"], "no music for prediction"),
+        (lambda gt, pred, music, tmp: ["--pred", pred, "--music", tmp, "--metric", "bas"], "no music for"),
         (lambda gt, pred, music, tmp: ["--pred", pred, "--metric", "fid_k"], "--gt"),
         (lambda gt, pred, music, tmp: ["--pred", tmp / "bad"], "cannot read shape"),
         (lambda gt, pred, music, tmp: ["--metric", "r_precision"], "--embeddings"),

@@ -83,6 +83,8 @@ __all__ = [
     "zero_start",
     "dance_features",
     "clip_warnings",
+    "find_music",
+    "beats_of_music",
 ]
 
 INPUT_KINDS = ("auto", "hml263", "joints")
@@ -244,7 +246,12 @@ def reference_bank(paths, *, protocol: Protocol = "bailando", num_joints: int | 
     return {"ids": list(paths), "kinetic": np.stack(kinetic), "geometric": np.stack(geometric)}
 
 
-def _find_music(music_dir: Path, clip_id: str) -> Path:
+def find_music(music, clip_id: str) -> Path:
+    """The music of prediction ``clip_id``: ``music`` itself if it is a file, else in the folder
+    ``music`` the first of ``{clip_id}`` then ``{music id}`` with ``.wav``, ``.npy``, ``.txt``."""
+    music_dir = Path(music)
+    if music_dir.is_file():
+        return music_dir
     candidates = [clip_id]
     music_id = music_id_of(clip_id)
     if music_id is not None:
@@ -256,7 +263,7 @@ def _find_music(music_dir: Path, clip_id: str) -> Path:
             tried.append(path.name)
             if path.is_file():
                 return path
-    raise ParameterError(f"no music for prediction {clip_id!r} in {music_dir} (looked for {', '.join(tried)})")
+    raise ParameterError(f"no music for {clip_id!r} in {music_dir} (looked for {', '.join(tried)})")
 
 
 def _read_beats(path: Path) -> np.ndarray:
@@ -278,7 +285,10 @@ def _read_beats(path: Path) -> np.ndarray:
     return beats.astype(np.float64)
 
 
-def _beats_of_music(path: Path, protocol: str, clip_id: str) -> np.ndarray:
+def beats_of_music(path, protocol: str, clip_id: str) -> np.ndarray:
+    """Music beats (60-FPS frames, float64) of a ``.wav`` (the protocol's librosa recipe; FACT's tempo
+    prior from the AIST++ music id in ``clip_id``) or a beat file (``.npy`` / ``.txt`` frames or one-hot)."""
+    path = Path(path)
     if path.suffix != ".wav":
         return _read_beats(path)
     import librosa
@@ -387,9 +397,9 @@ def _score_sequences(predictions, plan: _Plan, music_root, protocol, num_joints,
             geometric.append(g)
         beats = None
         if plan.wants_music:
-            path = _find_music(music_root, clip)
+            path = find_music(music_root, clip)
             if path not in beat_cache:
-                beat_cache[path] = _beats_of_music(path, protocol, clip)
+                beat_cache[path] = beats_of_music(path, protocol, clip)
             row["music"], beats = path.name, beat_cache[path]
         for name in plan.sequence_names:
             with warnings.catch_warnings():
@@ -539,7 +549,7 @@ def evaluate_dance(
     num_joints = min(joint_counts)
     if plan.wants_music:  # every music file is found before any score is computed
         for clip in predictions:
-            _find_music(music_root, clip)
+            find_music(music_root, clip)
     rows, kinetic, geometric, music_paths = _score_sequences(predictions, plan, music_root, protocol, num_joints,
                                                              progress)
     info = _base_info(protocol, rows, fps, num_joints, joint_counts)

@@ -19,7 +19,7 @@ from ..metrics.pfc import pfc
 from ..util import valid_choice
 
 __all__ = [
-    "PROTOCOLS", "Protocol", "METRIC_FPS", "FEATURE_FRAMES", "FACT_SEED_FRAMES", "EDGE_FPS", "EDGE_CLIP_SECONDS",
+    "PROTOCOLS", "Protocol", "METRIC_FPS", "BAS_SIGMA_FRAMES", "protocol_beats", "FEATURE_FRAMES", "FACT_SEED_FRAMES", "EDGE_FPS", "EDGE_CLIP_SECONDS",
     "zero_start", "dance_features", "clip_bas", "clip_pfc",
 ]
 
@@ -88,18 +88,30 @@ def dance_features(joints_60fps, *, protocol: Protocol = "bailando", generated: 
     )
 
 
-def clip_bas(joints_60fps: np.ndarray, beats: np.ndarray, protocol: Protocol) -> float:
-    """Beat alignment score of one 60-FPS clip with its music beats (60-FPS frames), as ``protocol`` scores it."""
+#: Gaussian width of the beat alignment score in 60-FPS frames (every protocol).
+BAS_SIGMA_FRAMES = 3
+
+
+def protocol_beats(joints_60fps: np.ndarray, beats: np.ndarray, protocol: Protocol) -> tuple:
+    """The beats ``protocol`` scores: ``(music_beats, motion_beats, bas_variant)`` in 60-FPS frames.
+
+    FACT scores frames 120 onwards with the music beats cut to the motion
+    length; Bailando (and EDGE) keep the music beats within the speed curve
+    (``T - 1`` frames).
+    """
+    beats = np.asarray(beats, dtype=np.float64)
     if protocol == "fact":
         motion = kinematic_beats(joints_60fps, variant="fact")
-        # FACT scores frames 120 onwards, music beats cut to the motion length.
         music = beats[(beats >= FACT_SEED_FRAMES) & (beats < joints_60fps.shape[0])]
-        motion = motion[motion >= FACT_SEED_FRAMES]
-        return beat_align_score(music, motion, sigma=3, variant="fact")
+        return music, motion[motion >= FACT_SEED_FRAMES], "fact"
     motion = kinematic_beats(joints_60fps, variant="bailando")
-    # Bailando keeps the music beats that fall within the speed curve (T - 1 frames).
-    music = beats[beats < joints_60fps.shape[0] - 1]
-    return beat_align_score(music, motion, sigma=3, variant="bailando")
+    return beats[beats < joints_60fps.shape[0] - 1], motion, "bailando"
+
+
+def clip_bas(joints_60fps: np.ndarray, beats: np.ndarray, protocol: Protocol) -> float:
+    """Beat alignment score of one 60-FPS clip with its music beats (60-FPS frames), as ``protocol`` scores it."""
+    music, motion, variant = protocol_beats(joints_60fps, beats, protocol)
+    return beat_align_score(music, motion, sigma=BAS_SIGMA_FRAMES, variant=variant)
 
 
 def clip_pfc(joints_60fps: np.ndarray, protocol: Protocol) -> float:

@@ -34,7 +34,29 @@ from .stillness import MIN_BEAT_SPEED_RANGE, curve_range_m_per_s
 from ..aist_names import aist_music_tempo
 from ..audio.beats import BEAT_VARIANTS, music_beats
 
-__all__ = ["kinematic_beats", "music_beats", "aist_music_tempo", "BEAT_VARIANTS"]
+__all__ = ["kinematic_beats", "kinematic_speed", "music_beats", "aist_music_tempo", "BEAT_VARIANTS"]
+
+
+def kinematic_speed(positions: np.ndarray, *, variant: str = "bailando", sigma: float | None = None) -> np.ndarray:
+    """The speed curve whose minima :func:`kinematic_beats` returns (validated ``(T, J, 3)`` input).
+
+    ``"bailando"``: mean joint speed between frames (metres / frame), length
+    ``T - 1``, smoothed by ``scipy.ndimage.gaussian_filter`` (``sigma`` default 5);
+    ``"fact"``: summed joint speed with ``e[0] = 0``, length ``T``, unsmoothed by default.
+    """
+    sigma = (5.0 if variant == "bailando" else 0.0) if sigma is None else float(sigma)
+    if variant == "bailando":
+        # Same expression as the reference, so float32 input rounds identically.
+        speed = np.mean(np.sqrt(np.sum((positions[1:] - positions[:-1]) ** 2, axis=2)), axis=1)
+    else:
+        velocity = np.zeros_like(positions, dtype=np.float32)
+        velocity[1:] = positions[1:] - positions[:-1]
+        speed = np.sum(np.linalg.norm(velocity, axis=2), axis=1)
+    if sigma > 0:
+        from scipy.ndimage import gaussian_filter
+
+        speed = gaussian_filter(speed, sigma)
+    return speed
 
 
 def kinematic_beats(
@@ -99,17 +121,7 @@ def kinematic_beats(
     if not (np.isfinite(min_speed_range) and min_speed_range >= 0):
         raise ParameterError(f"min_speed_range must be a non-negative speed in m/s, got {min_speed_range!r}")
     positions = valid_motion(joints, min_frames=2)  # float16 widened (scipy's filter refuses it), metres
-    if variant == "bailando":
-        # Same expression as the reference, so float32 input rounds identically.
-        speed = np.mean(np.sqrt(np.sum((positions[1:] - positions[:-1]) ** 2, axis=2)), axis=1)
-    else:
-        velocity = np.zeros_like(positions, dtype=np.float32)
-        velocity[1:] = positions[1:] - positions[:-1]
-        speed = np.sum(np.linalg.norm(velocity, axis=2), axis=1)
-    if sigma > 0:
-        from scipy.ndimage import gaussian_filter
-
-        speed = gaussian_filter(speed, sigma)
+    speed = kinematic_speed(positions, variant=variant, sigma=sigma)
     divisor = 1 if variant == "bailando" else positions.shape[1]  # "fact" sums over joints
     if curve_range_m_per_s(speed, fps=valid_fps(fps), per_joint_divisor=divisor) < min_speed_range:
         return np.zeros(0, dtype=np.int64)  # a (near-)frozen pose: its speed minima are noise, not beats

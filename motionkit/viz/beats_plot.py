@@ -17,16 +17,14 @@ from typing import Literal
 
 import numpy as np
 
-from ..exceptions import ParameterError
-from ..features.beats import aist_music_tempo, kinematic_beats, music_beats
+from ..evaluation.dance import beats_of_music, find_music
+from ..evaluation.dance_protocol import BAS_SIGMA_FRAMES, METRIC_FPS, PROTOCOLS, Protocol, protocol_beats
+from ..features.beats import kinematic_speed
+from ..features.bounds import valid_motion
 from ..metrics.bas import beat_align_score, beat_alignment_pairs
+from ..util import valid_choice
 
 __all__ = ["BeatAlignment", "beat_alignment", "beats_of_music_file", "find_music", "speed_curve", "plot_beats"]
-
-Protocol = Literal["bailando", "fact", "edge"]
-METRIC_FPS = 60.0
-FACT_SEED_FRAMES = 120  # FACT scores frames 120 onwards (after its 2-s seed motion)
-SIGMA_FRAMES = 3.0
 
 
 @dataclass(frozen=True)
@@ -50,89 +48,33 @@ def speed_curve(joints_60fps, variant: str = "bailando") -> np.ndarray:
     ``"bailando"``: mean joint speed between frames, Gaussian-smoothed (sigma 5),
     length ``T - 1``; ``"fact"``: summed joint speed with ``e[0] = 0``, length ``T``.
     """
-    positions = np.asarray(joints_60fps)
-    if variant == "bailando":
-        from scipy.ndimage import gaussian_filter
-
-        speed = np.mean(np.sqrt(np.sum((positions[1:] - positions[:-1]) ** 2, axis=2)), axis=1)
-        return gaussian_filter(speed, 5.0)
-    velocity = np.zeros_like(positions, dtype=np.float32)
-    velocity[1:] = positions[1:] - positions[:-1]
-    return np.sum(np.linalg.norm(velocity, axis=2), axis=1)
+    return kinematic_speed(valid_motion(joints_60fps, min_frames=2), variant=variant)
 
 
 def beat_alignment(joints_60fps, music_beats_60fps, *, protocol: Protocol = "bailando") -> BeatAlignment:
     """The BAS of one 60-FPS clip as ``motionkit eval --protocol`` computes it, with its parts.
 
-    ``"bailando"`` / ``"edge"``: Bailando BAS (every music beat before frame
-    ``T - 1`` to its nearest kinematic beat); ``"fact"``: FACT BAS (every
-    kinematic beat from frame 120 to its nearest music beat in ``[120, T)``).
+    The beats kept are :func:`motionkit.evaluation.dance_protocol.protocol_beats`'s
+    (``"bailando"`` / ``"edge"``: every music beat before frame ``T - 1`` to its
+    nearest kinematic beat; ``"fact"``: every kinematic beat from frame 120 to its
+    nearest music beat in ``[120, T)``).
     """
-    if protocol not in ("bailando", "fact", "edge"):
-        raise ParameterError(f"protocol must be 'bailando', 'fact' or 'edge', got {protocol!r}")
+    valid_choice(protocol, PROTOCOLS, name="protocol")
     joints = np.asarray(joints_60fps)
-    beats = np.asarray(music_beats_60fps, dtype=np.float64)
-    variant = "fact" if protocol == "fact" else "bailando"
-    motion = kinematic_beats(joints, variant=variant)
-    if variant == "fact":
-        music = beats[(beats >= FACT_SEED_FRAMES) & (beats < joints.shape[0])]
-        motion = motion[motion >= FACT_SEED_FRAMES]
-    else:
-        music = beats[beats < joints.shape[0] - 1]
-    queries, nearest, scores = beat_alignment_pairs(music, motion, sigma=SIGMA_FRAMES, variant=variant)
+    music, motion, variant = protocol_beats(joints, music_beats_60fps, protocol)
+    queries, nearest, scores = beat_alignment_pairs(music, motion, sigma=BAS_SIGMA_FRAMES, variant=variant)
     import warnings
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # no music beats: NaN, shown as such
-        bas = beat_align_score(music, motion, sigma=SIGMA_FRAMES, variant=variant)
+        bas = beat_align_score(music, motion, sigma=BAS_SIGMA_FRAMES, variant=variant)
     return BeatAlignment(protocol, variant, speed_curve(joints, variant), motion, music, queries, nearest, scores, bas)
 
 
-def find_music(music, clip_id: str) -> Path:
-    """The music of ``clip_id``: ``music`` itself if it is a file; in a folder the first of
-    ``{id}.wav|.npy|.txt``, then the AIST++ music id's (5th underscore field of the id),
-    the lookup of ``motionkit eval --music``."""
-    root = Path(music)
-    if root.is_file():
-        return root
-    fields = clip_id.split("_")
-    stems = [clip_id] + ([fields[4]] if len(fields) > 4 else [])
-    for stem in stems:
-        for suffix in (".wav", ".npy", ".txt"):
-            if (root / f"{stem}{suffix}").is_file():
-                return root / f"{stem}{suffix}"
-    raise ParameterError(f"no music for {clip_id!r} in {root} (looked for {', '.join(stems)} with .wav/.npy/.txt)")
-
-
 def beats_of_music_file(path, *, protocol: Protocol = "bailando", clip_id: str = "") -> np.ndarray:
-    """Music beats (60-FPS frames) of a ``.wav`` (the protocol's librosa recipe; FACT's tempo
-    prior from the AIST++ music id in ``clip_id`` or the file name) or a beat file
-    (``.npy`` frame indices or one-hot track, ``.txt`` frame indices)."""
-    path = Path(path)
-    if not path.is_file():
-        raise ParameterError(f"music file not found: {path}")
-    if path.suffix in (".npy", ".txt"):
-        try:
-            beats = np.loadtxt(path, ndmin=1) if path.suffix == ".txt" else np.load(path, allow_pickle=False)
-        except (OSError, ValueError) as error:
-            raise ParameterError(f"{path}: not a readable beat file ({error})") from None
-        return np.flatnonzero(beats).astype(np.float64) if beats.dtype == bool else beats.astype(np.float64)
-    import librosa
-
-    try:
-        audio, sr = librosa.load(path, sr=None, mono=True)
-    except Exception as error:  # librosa / soundfile raise many types for a bad file
-        raise ParameterError(f"{path}: cannot read audio ({error})") from None
-    if protocol != "fact":
-        return music_beats(audio, sr=sr, fps=METRIC_FPS, variant="bailando").astype(np.float64)
-    start_bpm = None
-    for name in (clip_id, path.stem):
-        try:
-            start_bpm = aist_music_tempo(name)
-            break
-        except ParameterError:
-            continue
-    return music_beats(audio, sr=sr, fps=METRIC_FPS, variant="fact", start_bpm=start_bpm).astype(np.float64)
+    """Music beats (60-FPS frames) of a file, read as ``motionkit eval`` reads it
+    (:func:`motionkit.evaluation.dance.beats_of_music`)."""
+    return beats_of_music(path, protocol, clip_id or Path(path).stem)
 
 
 def plot_beats(alignment: BeatAlignment, *, title: str = "", width: float = 11.0):
