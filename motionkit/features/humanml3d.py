@@ -670,7 +670,7 @@ def mean_std(feature_arrays, *, skip_nan: bool = True):
     for index, array in enumerate(feature_arrays):
         array = np.asarray(array)
         if array.ndim != 2 or array.shape[1] != HML263_DIM or array.shape[0] == 0:
-            raise ParameterError(f"sequence {index} must have shape (T >= 1, {HML263_DIM}), got {array.shape}")
+            raise ParameterError(f"sequence {index} must have shape (T, {HML263_DIM}) with T >= 1, got {array.shape}")
         if np.isnan(array).any():
             if not skip_nan:
                 raise ParameterError(f"sequence {index} contains NaN")
