@@ -1,0 +1,134 @@
+"""Pinned behaviours of the feature code that survived mutation testing (issue 16).
+
+Every expectation here comes from a closed form, a stored reference output of
+HumanML3D, or an independent computation written out in the test -- never from
+the function under test.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from motionkit.features import canonical_positions, foot_contacts, joints_to_hml263, kinetic_features
+
+#: SMPL kinematic tree (first 22 joints), written out here so the tests do not
+#: borrow the implementation's table.
+SMPL22_PARENTS = [-1, 0, 0, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 9, 9, 12, 13, 14, 16, 17, 18, 19]
+#: HumanML3D 263 layout: the last four channels are the foot contacts.
+CONTACT_CHANNELS = slice(259, 263)
+#: Left ankle, left toe, right ankle, right toe (HumanML3D ``fid_l``, ``fid_r``).
+FOOT_JOINTS = [7, 10, 8, 11]
+
+
+# --- kinetic_features honours fps ---------------------------------------------------------------
+
+def _frame_times(n_frames: int, fps: float) -> np.ndarray:
+    return np.arange(n_frames, dtype=np.float64) / fps
+
+
+@pytest.mark.parametrize("fps", [20.0, 60.0])
+def test_kinetic_velocity_energies_of_constant_velocity_at_any_fps(fps):
+    # p(t) = p0 + v t sampled at the stated rate: every windowed velocity is v,
+    # so E_h = vx^2 + vz^2 and E_v = vy^2 whatever the frame rate.
+    velocity = np.array([[0.6, -0.4, 1.1], [0.0, 2.0, 0.0], [-1.5, 0.3, 0.2]])
+    start = np.array([[0.1, 0.9, -0.2], [0.0, 1.2, 0.0], [0.3, 0.5, 0.7]])
+    t = _frame_times(31, fps)
+    joints = start[None] + t[:, None, None] * velocity[None]
+    features = kinetic_features(joints, fps=fps, variant="corrected").reshape(-1, 3)
+    np.testing.assert_allclose(features[:, 0], velocity[:, 0] ** 2 + velocity[:, 2] ** 2, rtol=1e-5, atol=1e-6)
+    np.testing.assert_allclose(features[:, 1], velocity[:, 1] ** 2, rtol=1e-5, atol=1e-6)
+    # No acceleration: the corrected third channel is zero.
+    np.testing.assert_allclose(features[:, 2], 0.0, atol=1e-4)
+
+
+@pytest.mark.parametrize("fps", [20.0, 60.0])
+def test_kinetic_corrected_energy_of_constant_acceleration_at_any_fps(fps):
+    # p(t) = a t^2 / 2: the true second difference is a at every frame, so the
+    # corrected E_a is |a| (m/s^2); a fixed 1/60 s frame time would give 9 |a| at 20 FPS.
+    acceleration = np.array([[0.0, -9.81, 0.0], [1.0, 2.0, -2.0]])
+    t = _frame_times(25, fps)
+    joints = 0.5 * t[:, None, None] ** 2 * acceleration[None]
+    features = kinetic_features(joints, fps=fps, variant="corrected").reshape(-1, 3)
+    np.testing.assert_allclose(features[:, 2], np.linalg.norm(acceleration, axis=1), rtol=1e-6)
+
+
+@pytest.mark.parametrize("fps", [20.0, 60.0])
+def test_kinetic_reference_energy_of_a_static_joint_is_the_precedence_bug_closed_form(fps):
+    # The reference computes ((p[k+1]-p[k])/dt - (p[k] - p[k-1]/dt)) / dt; for a
+    # joint at rest at p this is p (1/dt^2 - 1/dt), so E_a = |p| (fps^2 - fps).
+    position = np.array([[0.3, 1.2, -0.4], [0.0, 0.0, 2.0]])
+    joints = np.broadcast_to(position, (12, 2, 3)).copy()
+    features = kinetic_features(joints, fps=fps).reshape(-1, 3)
+    np.testing.assert_allclose(features[:, 2], np.linalg.norm(position, axis=1) * (fps**2 - fps), rtol=1e-6)
+    np.testing.assert_array_equal(features[:, :2], 0.0)
+
+
+# --- foot contacts --------------------------------------------------------------------------------
+
+def test_foot_contacts_default_threshold_reproduces_released_humanml3d_contacts(humanml3d_dir):
+    # new_joints/012314.npy is the released (canonical, retargeted) motion and
+    # new_joint_vecs/012314.npy its released features, made by the reference
+    # code with feet_thre = 0.002.  The last contact row needs a frame that
+    # new_joints does not keep.
+    positions = np.load(humanml3d_dir / "new_joints" / "012314.npy")
+    released = np.load(humanml3d_dir / "new_joint_vecs" / "012314.npy")[:, CONTACT_CHANNELS]
+    contacts = foot_contacts(positions)
+    assert contacts.shape == (len(positions) - 1, 4)
+    np.testing.assert_array_equal(contacts, released[: len(positions) - 1])
+    assert 0 < contacts.sum() < contacts.size
+
+
+def test_foot_contacts_default_threshold_matches_joints_to_hml263(humanml3d_dir):
+    # The public helper with its defaults labels the positions that
+    # joints_to_hml263 encodes exactly as the 263 vector's contact channels
+    # (on this walking clip a threshold of 0.003 would change 19 labels).
+    joints = np.load(humanml3d_dir / "joints" / "000021.npy")[:, :22]
+    features = joints_to_hml263(joints)
+    contacts = foot_contacts(canonical_positions(joints))
+    np.testing.assert_array_equal(contacts, features[:, CONTACT_CHANNELS])
+    # Independent count of the squared per-frame displacements below 0.002.
+    positions = canonical_positions(joints)[:, FOOT_JOINTS]
+    squared_step = np.einsum("tjc,tjc->tj", np.diff(positions, axis=0), np.diff(positions, axis=0))
+    np.testing.assert_array_equal(contacts, (squared_step < 0.002).astype(np.float32))
+
+
+def test_foot_contact_threshold_is_strict():
+    # Steps of exactly sqrt(threshold) are moving (HumanML3D: ``< feet_thre``).
+    threshold = 0.25  # 0.5 ** 2, exact in binary
+    x_steps = np.array([0.5, 0.25, 0.0, -0.5, 0.5])
+    joints = np.zeros((len(x_steps) + 1, 22, 3))
+    joints[1:, :, 0] = np.cumsum(x_steps)[:, None]
+    contacts = foot_contacts(joints, threshold=threshold)
+    expected = np.array([0.0, 1.0, 1.0, 0.0, 0.0], dtype=np.float32)
+    np.testing.assert_array_equal(contacts, np.repeat(expected[:, None], 4, axis=1))
+
+
+# --- float64 input keeps float64 precision --------------------------------------------------------
+
+def _bones(positions: np.ndarray) -> np.ndarray:
+    return positions[:, 1:] - positions[:, SMPL22_PARENTS[1:]]
+
+
+def test_canonical_positions_keep_float64_precision(humanml3d_dir, rng):
+    # Real joints plus a 1e-9 m perturbation, so the input is not float32-representable.
+    joints = np.load(humanml3d_dir / "joints" / "000021.npy")[:, :22].astype(np.float64)
+    joints += rng.normal(scale=1e-9, size=joints.shape)
+    canonical = canonical_positions(joints)
+    assert canonical.dtype == np.float64
+
+    # Retargeting keeps every bone direction; the canonical frame is a yaw
+    # about +y, which leaves the y component of each unit direction unchanged.
+    bones_in, bones_out = _bones(joints), _bones(canonical)
+    dir_in = bones_in / np.linalg.norm(bones_in, axis=-1, keepdims=True)
+    lengths_out = np.linalg.norm(bones_out, axis=-1)
+    np.testing.assert_allclose(bones_out[..., 1] / lengths_out, dir_in[..., 1], rtol=0, atol=1e-12)
+    # ... and gives every bone one length for the whole clip.
+    np.testing.assert_allclose(lengths_out, np.broadcast_to(lengths_out[:1], lengths_out.shape), rtol=1e-12)
+    # Those lengths are the target skeleton of the released data (float32 there).
+    released = np.load(humanml3d_dir / "new_joints" / "012314.npy").astype(np.float64)
+    np.testing.assert_allclose(lengths_out[0], np.linalg.norm(_bones(released[:1]), axis=-1)[0], rtol=1e-5)
+    # Floor and frame-0 root placement are exact.
+    assert canonical[..., 1].min() == 0.0
+    np.testing.assert_array_equal(canonical[0, 0, [0, 2]], 0.0)
+
