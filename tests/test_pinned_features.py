@@ -132,3 +132,10 @@ def test_canonical_positions_keep_float64_precision(humanml3d_dir, rng):
     assert canonical[..., 1].min() == 0.0
     np.testing.assert_array_equal(canonical[0, 0, [0, 2]], 0.0)
 
+
+
+def test_split_hml263_names_the_expected_shape():
+    from motionkit.features import split_hml263
+
+    with pytest.raises(ValueError, match=r"^features must have shape \(\.\.\., T, 263\), got \(4, 262\)$"):
+        split_hml263(np.zeros((4, 262)))

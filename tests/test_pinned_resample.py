@@ -48,3 +48,63 @@ def test_inexact_ratio_keeps_float32_and_first_frame(src_fps, dst_fps, rng):
     assert out.dtype == np.float32
     np.testing.assert_array_equal(out[0], signal[0])
     np.testing.assert_allclose(out, _expected_by_time(signal.astype(np.float64), src_fps, dst_fps), atol=1e-6)
+
+
+def test_ratio_close_to_an_integer_is_interpolated_not_strided():
+    # 40.008 / 20 = 2.0004 rounds to the fraction 2/1 with denominators <= 1000,
+    # yet it is not an integer ratio: frame k sits at input position 2.0004 k.
+    ramp = np.arange(200.0)
+    out = resample(ramp, 40.008, 20)
+    positions = np.arange(len(out)) * (40.008 / 20)
+    np.testing.assert_allclose(out, positions, rtol=0, atol=1e-9)
+
+
+def test_inexact_ratio_lengths_match_exact_rational_count():
+    # 29.97 -> 20: output frame k exists while k / 20 <= (n - 1) / 29.97,
+    # i.e. k <= (n - 1) * 2000 / 2997, counted here in exact rationals;
+    # n - 1 = 2997 m puts the last frame exactly on the end.
+    from fractions import Fraction
+
+    for n_frames in [2, 3, 1000, 2998, 5995, 8992, 29971, 299701]:
+        expected = (n_frames - 1) * Fraction(2000, 2997) // 1 + 1
+        assert resampled_length(n_frames, 29.97, 20) == expected, n_frames
+
+
+def test_integer_input_is_interpolated_in_float64():
+    # The 30 -> 20 frame k sits at input position 1.5 k.
+    ints = np.arange(0, 40, 2, dtype=np.int32)  # value 2 i at frame i
+    out = resample(ints, 30, 20)
+    assert out.dtype == np.float64
+    np.testing.assert_array_equal(out, 3.0 * np.arange(len(out)))
+
+
+def test_stride_at_ratio_one_returns_the_input():
+    x = np.arange(12.0).reshape(4, 3)
+    np.testing.assert_array_equal(resample(x, 20, 20, method="stride"), x)
+
+
+def test_linspace_keeps_at_least_one_frame():
+    # round(1 * 20 / 60) = 0 frames, clamped to one.
+    np.testing.assert_array_equal(resample(np.ones((1, 3)), 60, 20, method="linspace"), np.ones((1, 3)))
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        ((np.zeros(3), 0, 20), r"^src_fps must be a positive number, got 0$"),
+        ((np.zeros(3), 20, -1), r"^dst_fps must be a positive number, got -1$"),
+        ((np.array([0.0, np.nan]), 20, 60), r"^x contains NaN or inf values"),
+    ],
+)
+def test_bad_input_messages_name_the_argument(args, message):
+    from motionkit import ParameterError
+
+    with pytest.raises(ParameterError, match=message):
+        resample(*args)
+
+
+def test_stride_error_states_the_ratio():
+    from motionkit import ParameterError
+
+    with pytest.raises(ParameterError, match=r"30 -> 20 FPS \(ratio 1\.5\); use method='linear'"):
+        resample(np.zeros(5), 30, 20, method="stride")

@@ -1,0 +1,292 @@
+#!/usr/bin/env python
+"""Mutation testing of motionkit's numerical core with mutmut (on demand, not in CI).
+
+Usage (from the repository root, with mutmut 3.x installed: ``pip install -e .[mutation]``)::
+
+    python scripts/mutation.py                          # every module, every mutant
+    python scripts/mutation.py features/resample.py     # one module
+    python scripts/mutation.py --sample 40 --seed 16    # 40 random mutants per module
+    python scripts/mutation.py --report-only            # rebuild the report from stored results
+
+Each module is mutated in a throw-away copy of the checkout (``--workdir``,
+default ``/tmp/motionkit-mutation``), so the working tree is never touched.
+mutmut runs the module's few test files (``MODULES`` below) once to learn which
+test reaches which function, then runs, for every mutant, only the tests that
+reach the mutated function, one mutant at a time (``--max-children 1``), under
+``nice -n 19`` with one BLAS / OpenMP / torch thread.
+
+Results are stored per module in ``<workdir>/results/<module>.json``; the
+report (``--report``, default ``<workdir>/mutation_report.md``) lists, per
+module, the mutants, killed (a failing test, a timeout or a crash), equivalent
+(listed with a reason in ``scripts/mutation_equivalents.json``), survived and
+the score ``killed / (mutants - equivalent)``, then every surviving mutant
+with its diff.  ``docs/mutation_testing.md`` keeps the committed table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import os
+import random
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+REPO_ROOT = Path(__file__).resolve().parents[1]
+EQUIVALENTS_FILE = REPO_ROOT / "scripts" / "mutation_equivalents.json"
+MCM_ROOT = Path("models/mcm")
+
+#: Module (relative to motionkit/ or to models/mcm/src/mcm/) -> the test files
+#: that exercise it.  mutmut narrows these further to the tests that reach the
+#: mutated function.  The MCM training tests are left out (minutes per mutant).
+MODULES: dict[str, list[str]] = {
+    "features/layout.py": ["tests/test_layout_stats.py", "tests/test_hml263.py", "tests/test_pinned_features.py"],
+    "features/batch.py": ["tests/test_pinned_batch.py"],
+    "features/resample.py": ["tests/test_resample.py", "tests/test_pinned_resample.py"],
+    "features/kinetic.py": ["tests/test_dance_features.py", "tests/test_pinned_features.py"],
+    "features/geometric.py": ["tests/test_dance_features.py", "tests/test_pinned_geometric.py"],
+    "features/beats.py": ["tests/test_dance_beats.py", "tests/test_dance_pfc.py", "tests/test_pinned_beats.py"],
+    "features/humanml3d.py": ["tests/test_hml263.py", "tests/test_pinned_features.py", "tests/test_layout_stats.py"],
+    "metrics/bas.py": ["tests/test_dance_eval.py", "tests/test_pinned_metrics.py"],
+    "metrics/diversity.py": ["tests/test_dance_fid.py", "tests/test_t2m_metrics.py", "tests/test_pinned_metrics.py"],
+    "metrics/fid.py": ["tests/test_dance_fid.py", "tests/test_t2m_metrics.py", "tests/test_pinned_metrics.py"],
+    "metrics/pfc.py": ["tests/test_dance_pfc.py", "tests/test_pinned_metrics.py"],
+    "metrics/t2m.py": ["tests/test_t2m_metrics.py", "tests/test_pinned_metrics.py"],
+    "body/rest.py": ["tests/test_body_fk.py", "tests/test_body_model_files.py"],
+    "body/kinematics.py": ["tests/test_body_fk.py", "tests/test_pinned_body.py"],
+    "body/model_files.py": ["tests/test_body_model_files.py", "tests/test_pinned_body.py"],
+    "body/safe_pickle.py": ["tests/test_body_model_files.py", "tests/test_pinned_body.py"],
+    "mcm/diffusion.py": ["tests/test_mcm_diffusion.py", "tests/test_pinned_diffusion.py"],
+    "mcm/layers.py": ["tests/test_mcm_model.py", "tests/test_pinned_model.py"],
+    "mcm/model.py": ["tests/test_mcm_model.py", "tests/test_pinned_model.py"],
+}
+
+#: mutmut exit codes (mutmut.stats.status_by_exit_code) -> our three outcomes.
+KILLED_STATUSES = {"killed", "timeout", "segfault"}
+SINGLE_THREAD_ENV = {
+    name: "1"
+    for name in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS", "NUMBA_NUM_THREADS")
+}
+
+
+def _layout(module: str) -> tuple[Path, str, list[str]]:
+    """(project dir inside the copy, mutmut source path, path to mutate) of one module."""
+    if module.startswith("mcm/"):
+        return MCM_ROOT, "src", [f"src/{module}"]
+    return Path("."), "motionkit", [f"motionkit/{module}"]
+
+
+def _copy_checkout(dest: Path) -> None:
+    """Tracked and untracked-but-not-ignored files of the checkout, into ``dest``."""
+    listing = subprocess.run(
+        ["git", "ls-files", "-co", "--exclude-standard", "-z"],
+        cwd=REPO_ROOT, check=True, capture_output=True,
+    ).stdout.decode().split("\0")
+    for name in filter(None, listing):
+        source = REPO_ROOT / name
+        if source.is_file() and not source.is_symlink():
+            (dest / name).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(source, dest / name)
+
+
+def _prepare(module: str, workdir: Path) -> Path:
+    """A fresh copy of the checkout with a mutmut config for ``module``; returns mutmut's cwd."""
+    copy = workdir / module.replace("/", "__").removesuffix(".py")
+    if copy.exists():
+        shutil.rmtree(copy)
+    copy.mkdir(parents=True)
+    _copy_checkout(copy)
+    # tests/conftest.py finds the real sample data beside the repository root,
+    # which for the mutated copy is the mutants/ folder.
+    shared = (REPO_ROOT.parent / "shared").resolve()
+    if shared.is_dir():
+        (copy / "shared").symlink_to(shared)
+    project, source, only = _layout(module)
+    tests = [t for t in MODULES[module] if (copy / project / t).is_file()]
+    config = [
+        "[mutmut]",
+        f"source_paths = {source}",
+        "only_mutate = " + "\n    ".join(only),
+        "pytest_add_cli_args_test_selection = " + "\n    ".join(tests),
+        "pytest_add_cli_args = -p no:cacheprovider -q",
+        "use_git_change_detection = false",
+        "",
+    ]
+    (copy / project / "setup.cfg").write_text("\n".join(config))
+    return copy / project
+
+
+def _mutant_names(project: Path, module: str) -> list[str]:
+    """Every mutant mutmut makes of ``module`` (generation only, no tests), fully qualified."""
+    _, _, (path,) = _layout(module)
+    code = (
+        "import json, sys\n"
+        "from mutmut.mutation.file_mutation import mutate_file_contents\n"
+        f"m = mutate_file_contents({path!r}, open({path!r}, encoding='utf-8').read())\n"
+        "json.dump(list(m.mutant_names), sys.stdout)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], cwd=project, check=True, capture_output=True, text=True)
+    dotted = path.removeprefix("src/").removesuffix(".py").replace("/", ".")
+    return sorted(f"{dotted}.{name}" for name in json.loads(out.stdout))
+
+
+def _mutmut(project: Path, *args: str, timeout: float | None = None) -> subprocess.CompletedProcess:
+    env = {**os.environ, **SINGLE_THREAD_ENV, "PYTHONHASHSEED": "0"}
+    command = ["nice", "-n", "19", sys.executable, "-m", "mutmut", *args]
+    return subprocess.run(command, cwd=project, env=env, capture_output=True, text=True, timeout=timeout)
+
+
+def _statuses(project: Path, module: str) -> dict[str, str]:
+    from_mutmut = _mutmut(project, "results", "--all", "true").stdout
+    statuses = {}
+    for line in from_mutmut.splitlines():
+        name, sep, status = line.strip().rpartition(": ")
+        if sep and "__mutmut_" in name:
+            statuses[name] = status
+    return statuses
+
+
+def _diffs(project: Path, module: str, names: list[str]) -> dict[str, str]:
+    """mutmut's diff of each mutant against the original function."""
+    if not names:
+        return {}
+    _, _, (path,) = _layout(module)
+    code = (
+        "import json, sys\n"
+        "from mutmut.mutation.diff_apply import get_diff_for_mutant\n"
+        f"names = {names!r}\n"
+        f"json.dump({{n: get_diff_for_mutant(n, path={path!r}) for n in names}}, sys.stdout)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], cwd=project, check=True, capture_output=True, text=True)
+    return {n: "\n".join(line for line in d.splitlines() if line.strip()) for n, d in json.loads(out.stdout).items()}
+
+
+def _changed_lines(diff: str) -> list[str]:
+    """The removed / added code lines of a diff, whitespace-normalised (the key of an equivalent)."""
+    return [
+        line[0] + " ".join(line[1:].split())
+        for line in diff.splitlines()
+        if line[:1] in "+-" and not line.startswith(("+++", "---"))
+    ]
+
+
+def _equivalents() -> list[dict]:
+    if not EQUIVALENTS_FILE.is_file():
+        return []
+    return json.loads(EQUIVALENTS_FILE.read_text(encoding="utf-8"))
+
+
+def _equivalent_reason(module: str, diff: str, equivalents: list[dict]) -> str | None:
+    changed = _changed_lines(diff)
+    for entry in equivalents:
+        if entry["module"] == module and _changed_lines("\n".join(entry["diff"])) == changed:
+            return entry["reason"]
+    return None
+
+
+def run_module(module: str, workdir: Path, *, sample: int | None, seed: int, timeout: float | None) -> dict:
+    """Mutate one module, run its tests against every (or a sample of) mutant, store the outcome."""
+    project = _prepare(module, workdir)
+    names = _mutant_names(project, module)
+    chosen = sorted(random.Random(f"{seed}:{module}").sample(names, sample)) if sample and sample < len(names) else names
+    started = datetime.datetime.now(datetime.timezone.utc)
+    try:
+        finished = _mutmut(project, "run", "--max-children", "1", *chosen, timeout=timeout)
+        log = finished.stdout[-4000:] + finished.stderr[-4000:]
+    except subprocess.TimeoutExpired:
+        log = f"mutmut run stopped after {timeout} s; unfinished mutants are reported as not checked"
+    statuses = _statuses(project, module)
+    equivalents = _equivalents()
+    result = {"module": module, "generated": len(names), "sampled": len(chosen) < len(names), "seed": seed,
+              "started": started.isoformat(timespec="seconds"), "tests": MODULES[module],
+              "seconds": round((datetime.datetime.now(datetime.timezone.utc) - started).total_seconds()),
+              "mutants": {}, "log_tail": log}
+    open_names = [n for n in chosen if statuses.get(n, "not checked") not in KILLED_STATUSES]
+    diffs = _diffs(project, module, open_names)
+    for name in chosen:
+        entry = {"status": statuses.get(name, "not checked")}
+        if name in diffs:
+            entry["diff"] = diffs[name]
+            reason = _equivalent_reason(module, entry["diff"], equivalents)
+            if reason and entry["status"] == "survived":
+                entry.update(status="equivalent", reason=reason)
+        result["mutants"][name] = entry
+    out = workdir / "results" / (module.replace("/", "__").removesuffix(".py") + ".json")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(result, indent=1))
+    return result
+
+
+def _summary(result: dict) -> dict:
+    statuses = [m["status"] for m in result["mutants"].values()]
+    killed = sum(s in KILLED_STATUSES for s in statuses)
+    equivalent = statuses.count("equivalent")
+    tested = len(statuses) - equivalent
+    return {"mutants": len(statuses), "killed": killed, "equivalent": equivalent,
+            "survived": tested - killed, "score": 100.0 * killed / tested if tested else 100.0}
+
+
+def write_report(results: list[dict], path: Path, command: str) -> None:
+    """Markdown report: one table row per module, then every survivor with its diff."""
+    date = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+    lines = [f"# Mutation testing report ({date})", "", f"Command: `{command}`", "",
+             "| module | mutants | killed | equivalent | survived | score | run |",
+             "|---|---:|---:|---:|---:|---:|---|"]
+    totals = {"mutants": 0, "killed": 0, "equivalent": 0, "survived": 0}
+    for result in results:
+        s = _summary(result)
+        for key in totals:
+            totals[key] += s[key]
+        run = f"sample of {s['mutants']} / {result['generated']} (seed {result['seed']})" if result["sampled"] else "full"
+        lines.append(f"| {result['module']} | {s['mutants']} | {s['killed']} | {s['equivalent']} | "
+                     f"{s['survived']} | {s['score']:.1f} % | {run} |")
+    tested = totals["mutants"] - totals["equivalent"]
+    score = 100.0 * totals["killed"] / tested if tested else 100.0
+    lines.append(f"| **all** | {totals['mutants']} | {totals['killed']} | {totals['equivalent']} | "
+                 f"{totals['survived']} | {score:.1f} % | |")
+    for result in results:
+        others = {n: m for n, m in result["mutants"].items() if m["status"] not in KILLED_STATUSES}
+        if others:
+            lines += ["", f"## {result['module']}", ""]
+        for name, mutant in others.items():
+            reason = f" -- {mutant['reason']}" if mutant["status"] == "equivalent" else ""
+            lines += [f"`{name}`: {mutant['status']}{reason}", "", "```diff", mutant.get("diff", ""), "```", ""]
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("modules", nargs="*", help=f"modules to mutate (default: all of {', '.join(MODULES)})")
+    parser.add_argument("--sample", type=int, help="random mutants per module (default: all)")
+    parser.add_argument("--seed", type=int, default=16, help="seed of the sample")
+    parser.add_argument("--timeout", type=float, help="seconds per module before mutmut is stopped")
+    parser.add_argument("--workdir", type=Path, default=Path("/tmp/motionkit-mutation"))
+    parser.add_argument("--report", type=Path, help="markdown report (default: <workdir>/mutation_report.md)")
+    parser.add_argument("--report-only", action="store_true", help="only rebuild the report from stored results")
+    args = parser.parse_args(argv)
+    unknown = [m for m in args.modules if m not in MODULES]
+    if unknown:
+        parser.error(f"unknown module(s) {unknown}; choose from {list(MODULES)}")
+    modules = args.modules or list(MODULES)
+    if not args.report_only:
+        for module in modules:
+            result = run_module(module, args.workdir, sample=args.sample, seed=args.seed, timeout=args.timeout)
+            s = _summary(result)
+            print(f"{module}: {s['killed']}/{s['mutants'] - s['equivalent']} killed ({s['score']:.1f} %), "
+                  f"{s['equivalent']} equivalent, {result['seconds']} s", flush=True)
+    stored = sorted((args.workdir / "results").glob("*.json"))
+    results = [json.loads(p.read_text()) for p in stored]
+    order = {m: i for i, m in enumerate(MODULES)}
+    results.sort(key=lambda r: order.get(r["module"], len(order)))
+    report = args.report or args.workdir / "mutation_report.md"
+    write_report(results, report, "python scripts/mutation.py " + " ".join(argv if argv is not None else sys.argv[1:]))
+    print(f"report: {report}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
