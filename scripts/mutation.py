@@ -179,11 +179,12 @@ def _equivalents() -> list[dict]:
     return json.loads(EQUIVALENTS_FILE.read_text(encoding="utf-8"))
 
 
-def _equivalent_reason(module: str, diff: str, equivalents: list[dict]) -> str | None:
+def _explained(module: str, diff: str, equivalents: list[dict]) -> dict | None:
+    """The entry of ``scripts/mutation_equivalents.json`` that explains this mutant, if any."""
     changed = _changed_lines(diff)
     for entry in equivalents:
         if entry["module"] == module and _changed_lines("\n".join(entry["diff"])) == changed:
-            return entry["reason"]
+            return entry
     return None
 
 
@@ -210,9 +211,14 @@ def run_module(module: str, workdir: Path, *, sample: int | None, seed: int, tim
         entry = {"status": statuses.get(name, "not checked")}
         if name in diffs:
             entry["diff"] = diffs[name]
-            reason = _equivalent_reason(module, entry["diff"], equivalents)
-            if reason and entry["status"] == "survived":
-                entry.update(status="equivalent", reason=reason)
+            explained = _explained(module, entry["diff"], equivalents)
+            # "import-time": code that runs only while the module is imported,
+            # before mutmut switches a mutant on (mutmut reports "no tests").
+            kind = explained.get("kind", "equivalent") if explained else None
+            if (kind == "equivalent" and entry["status"] == "survived") or (
+                kind == "import-time" and entry["status"] in ("no tests", "survived")
+            ):
+                entry.update(status=kind, reason=explained["reason"])
         result["mutants"][name] = entry
     out = workdir / "results" / (module.replace("/", "__").removesuffix(".py") + ".json")
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -224,8 +230,9 @@ def _summary(result: dict) -> dict:
     statuses = [m["status"] for m in result["mutants"].values()]
     killed = sum(s in KILLED_STATUSES for s in statuses)
     equivalent = statuses.count("equivalent")
-    tested = len(statuses) - equivalent
-    return {"mutants": len(statuses), "killed": killed, "equivalent": equivalent,
+    import_time = statuses.count("import-time")
+    tested = len(statuses) - equivalent - import_time
+    return {"mutants": len(statuses), "killed": killed, "equivalent": equivalent, "import_time": import_time,
             "survived": tested - killed, "score": 100.0 * killed / tested if tested else 100.0}
 
 
@@ -233,26 +240,29 @@ def write_report(results: list[dict], path: Path, command: str) -> None:
     """Markdown report: one table row per module, then every survivor with its diff."""
     date = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
     lines = [f"# Mutation testing report ({date})", "", f"Command: `{command}`", "",
-             "| module | mutants | killed | equivalent | survived | score | run |",
-             "|---|---:|---:|---:|---:|---:|---|"]
-    totals = {"mutants": 0, "killed": 0, "equivalent": 0, "survived": 0}
+             "Score = killed / (mutants - equivalent - import-time).  Killed includes timeouts and crashes;",
+             "import-time mutants change code that runs only while the module is imported, which mutmut",
+             "cannot switch on (their effect is pinned by the tests of the constants they compute).", "",
+             "| module | mutants | killed | equivalent | import-time | survived | score | run |",
+             "|---|---:|---:|---:|---:|---:|---:|---|"]
+    totals = {"mutants": 0, "killed": 0, "equivalent": 0, "import_time": 0, "survived": 0}
     for result in results:
         s = _summary(result)
         for key in totals:
             totals[key] += s[key]
         run = f"sample of {s['mutants']} / {result['generated']} (seed {result['seed']})" if result["sampled"] else "full"
         lines.append(f"| {result['module']} | {s['mutants']} | {s['killed']} | {s['equivalent']} | "
-                     f"{s['survived']} | {s['score']:.1f} % | {run} |")
-    tested = totals["mutants"] - totals["equivalent"]
+                     f"{s['import_time']} | {s['survived']} | {s['score']:.1f} % | {run} |")
+    tested = totals["mutants"] - totals["equivalent"] - totals["import_time"]
     score = 100.0 * totals["killed"] / tested if tested else 100.0
     lines.append(f"| **all** | {totals['mutants']} | {totals['killed']} | {totals['equivalent']} | "
-                 f"{totals['survived']} | {score:.1f} % | |")
+                 f"{totals['import_time']} | {totals['survived']} | {score:.1f} % | |")
     for result in results:
         others = {n: m for n, m in result["mutants"].items() if m["status"] not in KILLED_STATUSES}
         if others:
             lines += ["", f"## {result['module']}", ""]
         for name, mutant in others.items():
-            reason = f" -- {mutant['reason']}" if mutant["status"] == "equivalent" else ""
+            reason = f" -- {mutant['reason']}" if "reason" in mutant else ""
             lines += [f"`{name}`: {mutant['status']}{reason}", "", "```diff", mutant.get("diff", ""), "```", ""]
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text("\n".join(lines) + "\n", encoding="utf-8")

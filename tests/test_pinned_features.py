@@ -139,3 +139,32 @@ def test_split_hml263_names_the_expected_shape():
 
     with pytest.raises(ValueError, match=r"^features must have shape \(\.\.\., T, 263\), got \(4, 262\)$"):
         split_hml263(np.zeros((4, 262)))
+
+
+def test_kinetic_accepts_the_three_frame_minimum():
+    # Three frames of constant velocity (1, 0, 2) m/s at 30 FPS: E_h = 1 + 4, E_v = 0.
+    t = _frame_times(3, 30.0)
+    joints = (t[:, None] * np.array([1.0, 0.0, 2.0]))[:, None, :]
+    np.testing.assert_allclose(kinetic_features(joints, fps=30.0, variant="corrected"), [5.0, 0.0, 0.0], atol=1e-5)
+
+
+def test_kinetic_z_up_axis_swaps_vertical_channel():
+    # The same constant velocity read with z up: vertical speed is v_z.
+    t = _frame_times(10, 20.0)
+    joints = (t[:, None] * np.array([1.0, 3.0, 2.0]))[:, None, :]
+    np.testing.assert_allclose(kinetic_features(joints, fps=20.0, up_axis="z", variant="corrected")[:2],
+                               [1.0 + 9.0, 4.0], rtol=1e-5)
+
+
+@pytest.mark.parametrize(
+    ("options", "message"),
+    [
+        ({"variant": "fast"}, r"^variant must be one of \('reference', 'corrected'\), got 'fast'$"),
+        ({"up_axis": "x"}, r"^up_axis must be 'y' or 'z', got 'x'$"),
+    ],
+)
+def test_kinetic_bad_options_are_named(options, message):
+    from motionkit import ParameterError
+
+    with pytest.raises(ParameterError, match=message):
+        kinetic_features(np.zeros((5, 2, 3)), **options)
