@@ -50,7 +50,7 @@ MODULES: dict[str, list[str]] = {
     "features/geometric.py": ["tests/test_dance_features.py", "tests/test_pinned_geometric.py"],
     "features/beats.py": ["tests/test_dance_beats.py", "tests/test_dance_pfc.py", "tests/test_pinned_beats.py"],
     "features/humanml3d.py": ["tests/test_hml263.py", "tests/test_pinned_features.py", "tests/test_layout_stats.py"],
-    "metrics/bas.py": ["tests/test_dance_eval.py", "tests/test_pinned_metrics.py"],
+    "metrics/bas.py": ["tests/test_dance_beats.py", "tests/test_pinned_metrics.py"],
     "metrics/diversity.py": ["tests/test_dance_fid.py", "tests/test_t2m_metrics.py", "tests/test_pinned_metrics.py"],
     "metrics/fid.py": ["tests/test_dance_fid.py", "tests/test_t2m_metrics.py", "tests/test_pinned_metrics.py"],
     "metrics/pfc.py": ["tests/test_dance_pfc.py", "tests/test_pinned_metrics.py"],

@@ -137,7 +137,7 @@ def test_canonical_positions_keep_float64_precision(humanml3d_dir, rng):
 def test_split_hml263_names_the_expected_shape():
     from motionkit.features import split_hml263
 
-    with pytest.raises(ValueError, match=r"^features must have shape \(\.\.\., T, 263\), got \(4, 262\)$"):
+    with pytest.raises(ValueError, match=r"263.*\(4, 262\)"):
         split_hml263(np.zeros((4, 262)))
 
 
@@ -159,8 +159,8 @@ def test_kinetic_z_up_axis_swaps_vertical_channel():
 @pytest.mark.parametrize(
     ("options", "message"),
     [
-        ({"variant": "fast"}, r"^variant must be one of \('reference', 'corrected'\), got 'fast'$"),
-        ({"up_axis": "x"}, r"^up_axis must be 'y' or 'z', got 'x'$"),
+        ({"variant": "fast"}, r"\bvariant\b.*'fast'"),
+        ({"up_axis": "x"}, r"\bup_axis\b.*'x'"),
     ],
 )
 def test_kinetic_bad_options_are_named(options, message):

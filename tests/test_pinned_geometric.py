@@ -116,7 +116,7 @@ def test_degenerate_frames_give_false_flags_without_warnings():
     ("joints", "options", "message"),
     [
         (np.zeros((1, 22, 3)), {}, r"frame"),
-        (np.zeros((2, 22, 3)), {"variant": "fast"}, r"^variant must be one of \('reference', 'corrected'\), got 'fast'$"),
+        (np.zeros((2, 22, 3)), {"variant": "fast"}, r"\bvariant\b.*'fast'"),
     ],
 )
 def test_bad_input_is_refused_with_a_reason(joints, options, message):

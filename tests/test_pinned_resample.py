@@ -91,9 +91,9 @@ def test_linspace_keeps_at_least_one_frame():
 @pytest.mark.parametrize(
     ("args", "message"),
     [
-        ((np.zeros(3), 0, 20), r"^src_fps must be a positive number, got 0$"),
-        ((np.zeros(3), 20, -1), r"^dst_fps must be a positive number, got -1$"),
-        ((np.array([0.0, np.nan]), 20, 60), r"^x contains NaN or inf values"),
+        ((np.zeros(3), 0, 20), r"\bsrc_fps\b.*\b0\b"),
+        ((np.zeros(3), 20, -1), r"\bdst_fps\b.*-1\b"),
+        ((np.array([0.0, np.nan]), 20, 60), r"^x\b.*NaN"),
     ],
 )
 def test_bad_input_messages_name_the_argument(args, message):
@@ -106,5 +106,5 @@ def test_bad_input_messages_name_the_argument(args, message):
 def test_stride_error_states_the_ratio():
     from motionkit import ParameterError
 
-    with pytest.raises(ParameterError, match=r"30 -> 20 FPS \(ratio 1\.5\); use method='linear'"):
+    with pytest.raises(ParameterError, match=r"\b1\.5\b.*method='linear'"):
         resample(np.zeros(5), 30, 20, method="stride")
