@@ -168,3 +168,53 @@ def test_kinetic_bad_options_are_named(options, message):
 
     with pytest.raises(ParameterError, match=message):
         kinetic_features(np.zeros((5, 2, 3)), **options)
+
+
+# --- joints_to_hml263 input checks ----------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def walking(humanml3d_dir):
+    return np.load(humanml3d_dir / "joints" / "000021.npy")[:40, :22]
+
+
+@pytest.mark.parametrize(
+    ("transform", "message"),
+    [
+        (lambda j: j * 100.0, r"centimetres"),
+        (lambda j: j * 0.1, r"joint order"),
+        (lambda j: j[..., [0, 2, 1]], r"z-up"),
+        (lambda j: j[:, :21], r"\b22\b"),
+        (lambda j: j[:1], r"\b2\b"),
+    ],
+)
+def test_joints_to_hml263_refuses_implausible_input(walking, transform, message):
+    from motionkit import ParameterError
+
+    with pytest.raises(ParameterError, match=message):
+        joints_to_hml263(transform(walking))
+
+
+def test_legs_between_the_bounds_are_accepted(walking):
+    # Leg lengths (hip-knee-ankle) of 0.25 m and 2.5 m are inside the plausible 0.2-3 m range.
+    right_leg = sum(np.linalg.norm(walking[0, c] - walking[0, p]) for p, c in ((2, 5), (5, 8)))
+    for leg in (0.25, 2.5):
+        assert joints_to_hml263(walking * (leg / right_leg)).shape == (39, 263)
+    from motionkit import ParameterError
+
+    for leg in (0.15, 3.5):
+        with pytest.raises(ParameterError, match="implausible bone lengths"):
+            joints_to_hml263(walking * (leg / right_leg))
+
+
+def test_z_up_check_can_be_switched_off(walking):
+    lying = walking[..., [0, 2, 1]]
+    assert joints_to_hml263(lying, check_up_axis=False).shape == (39, 263)
+    assert canonical_positions(lying, check_up_axis=False).shape == (40, 22, 3)
+
+
+@pytest.mark.parametrize("function", [joints_to_hml263, canonical_positions])
+def test_unknown_variant_is_named(walking, function):
+    from motionkit import ParameterError
+
+    with pytest.raises(ParameterError, match=r"\bvariant\b.*'mdm'"):
+        function(walking, variant="mdm")
