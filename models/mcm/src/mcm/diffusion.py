@@ -50,6 +50,13 @@ class GaussianDiffusion:
             raise ValueError(f"num_steps must be >= 2, got {num_steps}")
         self.num_steps = int(num_steps)
         self.betas = linear_betas(self.num_steps, beta_start, beta_end)
+        if self.betas[-1] > 1.0:
+            # The 1000 / N rescaling of guided-diffusion pushes beta_end above 1 for
+            # small N (N < 20 with the defaults): negative alphas, NaN coefficients.
+            raise ValueError(
+                f"num_steps={num_steps} rescales beta_end to {self.betas[-1]:g} > 1; use more steps "
+                f"(>= {int(np.ceil(1000.0 * beta_end))} with beta_end={beta_end:g}), got {num_steps}"
+            )
         alphas = 1.0 - self.betas
         self.alphas_cumprod = np.cumprod(alphas)
         self.alphas_cumprod_prev = np.append(1.0, self.alphas_cumprod[:-1])
