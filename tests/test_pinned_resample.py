@@ -65,9 +65,12 @@ def test_inexact_ratio_lengths_match_exact_rational_count():
     # n - 1 = 2997 m puts the last frame exactly on the end.
     from fractions import Fraction
 
-    for n_frames in [2, 3, 1000, 2998, 5995, 8992, 29971, 299701]:
+    for n_frames in [2, 3, 500, 999, 1000, 2998, 5995, 8992, 29971, 299701]:
         expected = (n_frames - 1) * Fraction(2000, 2997) // 1 + 1
         assert resampled_length(n_frames, 29.97, 20) == expected, n_frames
+    # 23.976 -> 20: k <= (n - 1) * 20000 / 23976.
+    for n_frames in [1201, 1400, 2202]:
+        assert resampled_length(n_frames, 23.976, 20) == (n_frames - 1) * Fraction(20000, 23976) // 1 + 1
 
 
 def test_integer_input_is_interpolated_in_float64():
