@@ -141,3 +141,110 @@ def test_pfc_bad_input_is_refused(joints, options, message):
 
     with pytest.raises(ParameterError, match=message):
         pfc(joints, **options)
+
+
+# --- Fréchet distance, FID, z-scoring, diversity ---------------------------------------------------
+
+def test_frechet_distance_of_diagonal_gaussians_is_closed_form():
+    # Commuting (diagonal) covariances: tr((S1 S2)^1/2) = sum sqrt(s1 s2), so
+    # FD = |mu1 - mu2|^2 + sum (sqrt(s1) - sqrt(s2))^2.
+    from motionkit.metrics import frechet_distance
+
+    mu1, mu2 = np.array([0.0, 1.0, -2.0]), np.array([1.0, 1.0, 0.5])
+    s1, s2 = np.array([1.0, 4.0, 0.25]), np.array([9.0, 1.0, 0.0])
+    expected = np.sum((mu1 - mu2) ** 2) + np.sum((np.sqrt(s1) - np.sqrt(s2)) ** 2)
+    assert frechet_distance(mu1, np.diag(s1), mu2, np.diag(s2)) == pytest.approx(expected, rel=1e-12)
+    # Scalars are one-dimensional Gaussians.
+    assert frechet_distance(0.0, 4.0, 3.0, 1.0) == pytest.approx(9.0 + 1.0, rel=1e-12)
+
+
+def test_fid_equals_scipy_sqrtm_on_full_rank_sets(rng):
+    import scipy.linalg
+
+    from motionkit.metrics import fid
+
+    a = rng.normal(size=(60, 4)) @ rng.normal(size=(4, 4))
+    b = rng.normal(loc=0.3, size=(50, 4)) @ rng.normal(size=(4, 4))
+    mu1, mu2 = a.mean(0), b.mean(0)
+    s1, s2 = np.cov(a, rowvar=False), np.cov(b, rowvar=False)
+    expected = np.sum((mu1 - mu2) ** 2) + np.trace(s1 + s2 - 2 * scipy.linalg.sqrtm(s1 @ s2).real)
+    assert fid(a, b) == pytest.approx(expected, rel=1e-9)
+    assert fid(a, a) == pytest.approx(0.0, abs=1e-9)
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        ((np.zeros(2), np.eye(2), np.zeros(3), np.eye(3)), r"means must be vectors of the same length.*\(2,\).*\(3,\)"),
+        ((np.zeros((2, 2)), np.eye(2), np.zeros((2, 2)), np.eye(2)), r"means must be vectors"),
+        ((np.zeros(2), np.eye(3), np.zeros(2), np.eye(2)), r"covariances must have shape \(2, 2\), got \(3, 3\) and \(2, 2\)"),
+        ((np.zeros(2), np.eye(2), np.zeros(2), np.ones((2, 3))), r"covariances must have shape \(2, 2\)"),
+        ((np.array([0, np.nan]), np.eye(2), np.zeros(2), np.eye(2)), r"^mu1\b.*NaN"),
+        ((np.zeros(2), np.eye(2), np.array([np.inf, 0]), np.eye(2)), r"^mu2\b.*NaN"),
+        ((np.zeros(2), np.full((2, 2), np.nan), np.zeros(2), np.eye(2)), r"^sigma1\b.*NaN"),
+        ((np.zeros(2), np.eye(2), np.zeros(2), np.full((2, 2), np.inf)), r"^sigma2\b.*NaN"),
+    ],
+)
+def test_frechet_distance_bad_input_is_named(args, message):
+    from motionkit.metrics import frechet_distance
+
+    with pytest.raises(ParameterError, match=message):
+        frechet_distance(*args)
+
+
+def test_fid_and_normalize_by_refuse_mismatched_dimensions():
+    from motionkit.metrics import fid, normalize_by
+
+    with pytest.raises(ParameterError, match=r"same feature dimension, got 3 and 2"):
+        fid(np.zeros((4, 3)), np.zeros((4, 2)))
+    with pytest.raises(ParameterError, match=r"same feature dimension, got 2 and 3"):
+        normalize_by(np.zeros((4, 3)), np.zeros((4, 2)))
+    with pytest.raises(ParameterError, match=r"\bpred\b"):
+        fid(np.zeros((1, 3)), np.zeros((4, 3)))
+    with pytest.raises(ParameterError, match=r"\bgt\b"):
+        fid(np.zeros((4, 3)), np.zeros((1, 3)))
+
+
+def test_normalize_by_uses_population_std_of_gt():
+    from motionkit.metrics import normalize_by
+
+    gt = np.array([[0.0, 10.0], [2.0, 10.0], [4.0, 10.0]])  # column std sqrt(8/3), 0
+    pred = np.array([[1.0, 10.0]])
+    gt_n, pred_n = normalize_by(gt, pred, eps=0.5)
+    std = np.sqrt(8.0 / 3.0)
+    np.testing.assert_allclose(gt_n[:, 0], (gt[:, 0] - 2.0) / (std + 0.5), rtol=1e-12)
+    np.testing.assert_allclose(pred_n, [[(1.0 - 2.0) / (std + 0.5), 0.0]], rtol=1e-12)
+    # A prediction that differs from a constant gt column is blown up by 1 / eps, with a warning.
+    with pytest.warns(RuntimeWarning, match=r"columns \[1\] are constant.*1/0\.5"):
+        _, blown = normalize_by(gt, np.array([[1.0, 11.0]]), eps=0.5)
+    assert blown[0, 1] == pytest.approx(1.0 / 0.5)
+    # Default eps 1e-10.
+    _, default = normalize_by(gt, np.array([[1.0, 10.0]]))
+    assert default[0, 0] == pytest.approx(-1.0 / (std + 1e-10), rel=1e-12)
+
+
+def test_diversity_all_pairs_and_sampled_pairs():
+    from motionkit.metrics import diversity
+
+    # A 3-4-5 triangle: pair distances 3, 4, 5.
+    points = np.array([[0.0, 0.0], [3.0, 0.0], [0.0, 4.0]])
+    assert diversity(points) == pytest.approx(4.0, rel=1e-12)
+    # Sampled protocol: two draws of k indices without replacement, first then second.
+    feats = np.arange(12.0).reshape(6, 2) ** 2
+    state = np.random.RandomState(3)
+    first, second = state.choice(6, 4, replace=False), state.choice(6, 4, replace=False)
+    expected = np.mean([np.linalg.norm(feats[i] - feats[j]) for i, j in zip(first, second)])
+    assert diversity(feats, n_pairs=4, rng=np.random.RandomState(3)) == pytest.approx(expected, rel=1e-12)
+    assert diversity(feats, n_pairs=6, rng=np.random.RandomState(3)) > 0
+
+
+@pytest.mark.parametrize(
+    ("n_pairs", "message"),
+    [(0, r"between 1 and the number of samples \(3\), got 0"), (4, r"\(3\), got 4"),
+     (2.0, r"None or an int, got 2\.0"), (True, r"None or an int, got True")],
+)
+def test_diversity_refuses_bad_pair_counts(n_pairs, message):
+    from motionkit.metrics import diversity
+
+    with pytest.raises(ParameterError, match=message):
+        diversity(np.eye(3), n_pairs=n_pairs)
