@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from motionkit import ParameterError as ParameterError_
 from motionkit.features import canonical_positions, foot_contacts, joints_to_hml263, kinetic_features
 
 #: SMPL kinematic tree (first 22 joints), written out here so the tests do not
@@ -218,3 +219,91 @@ def test_unknown_variant_is_named(walking, function):
 
     with pytest.raises(ParameterError, match=r"\bvariant\b.*'mdm'"):
         function(walking, variant="mdm")
+
+
+# --- foot_contacts input handling ---------------------------------------------------------------
+
+def test_foot_contacts_of_float32_input_are_decided_in_float64():
+    # A float32 step whose squared length is above 0.002 in exact (float64)
+    # arithmetic but below it when summed in float32.
+    step = np.array([0.035474542528390884, 0.0140796834602952, 0.023309212177991867], dtype=np.float32)
+    assert float(np.sum(step.astype(np.float64) ** 2)) > 0.002 and np.sum(step * step) < np.float32(0.002)
+    joints = np.zeros((2, 12, 3), dtype=np.float32)
+    joints[1, FOOT_JOINTS] = step
+    np.testing.assert_array_equal(foot_contacts(joints), [[0.0, 0.0, 0.0, 0.0]])
+
+
+def test_foot_contacts_need_twelve_joints_and_two_frames():
+    from motionkit import ParameterError
+
+    assert foot_contacts(np.zeros((2, 12, 3))).shape == (1, 4)
+    with pytest.raises(ParameterError, match=r"\b12\b"):
+        foot_contacts(np.zeros((5, 11, 3)))
+    with pytest.raises(ParameterError, match=r"\b2\b"):
+        foot_contacts(np.zeros((1, 12, 3)))
+
+
+# --- recover_root ---------------------------------------------------------------------------------
+
+def test_recover_root_reproduces_released_root_trajectory(humanml3d_dir):
+    from motionkit.features import recover_root
+
+    features = np.load(humanml3d_dir / "new_joint_vecs" / "012314.npy")
+    released = np.load(humanml3d_dir / "new_joints" / "012314.npy")  # recover_from_ric of the features
+    heading, root = recover_root(features)
+    assert heading.shape == (170,) and root.shape == (170, 3)
+    np.testing.assert_allclose(root, released[:, 0], atol=2e-5)
+    # The heading is the running sum of the stored rotation velocities.
+    np.testing.assert_allclose(heading[1:], np.cumsum(features[:-1, 0].astype(np.float64)), atol=1e-6)
+    assert heading[0] == 0.0
+
+
+@pytest.mark.parametrize("variant", ["humanml3d", "fixed"])
+def test_recover_root_of_a_steady_turn_equals_scipy_rotations(variant):
+    from scipy.spatial.transform import Rotation
+
+    from motionkit.features import recover_root
+
+    # Constant half-angle rate w and constant local velocity (vx, vz); height 0.9.
+    n, w, v = 30, 0.05, np.array([0.02, 0.0, 0.07])
+    features = np.zeros((n, 263))
+    features[:, 0], features[:, 1], features[:, 2], features[:, 3] = w, v[0], v[2], 0.9
+    heading, root = recover_root(features, variant=variant)
+    np.testing.assert_allclose(heading, w * np.arange(n), atol=1e-12)
+    # Step t -> t + 1 is the local velocity turned by -2 heading of frame t
+    # ("fixed") or of frame t + 1 (the reference).
+    frames = np.arange(n - 1) + (0 if variant == "fixed" else 1)
+    steps = Rotation.from_rotvec(np.outer(-2 * w * frames, [0.0, 1.0, 0.0])).apply(v)
+    expected = np.vstack([np.zeros(3), np.cumsum(steps, axis=0)])
+    expected[:, 1] = 0.9
+    np.testing.assert_allclose(root, expected, atol=1e-12)
+    # Leading batch axes are kept.
+    _, batched = recover_root(np.stack([features, features]), variant=variant)
+    np.testing.assert_allclose(batched, np.stack([root, root]), atol=1e-15)
+
+
+def test_recover_root_refuses_unknown_variant():
+    from motionkit import ParameterError
+    from motionkit.features import recover_root
+
+    with pytest.raises(ParameterError, match=r"\bvariant\b.*'mdm'"):
+        recover_root(np.zeros((3, 263)), variant="mdm")
+
+
+# --- mean_std -------------------------------------------------------------------------------------
+
+def test_mean_std_skips_every_nan_sequence_and_warns_at_the_caller():
+    from motionkit.features import mean_std
+
+    first, second = np.zeros((2, 263)), np.full((3, 263), 5.0)
+    broken = np.zeros((4, 263))
+    broken[1, 7] = np.nan
+    with pytest.warns(UserWarning, match=r"sequence 1 contains NaN and is left out") as record:
+        mean, _ = mean_std([first, broken, second])
+    assert record[0].filename == __file__
+    np.testing.assert_allclose(mean, 3.0)  # (2 * 0 + 3 * 5) / 5 frames
+    with pytest.raises(ParameterError_, match=r"^mean_std needs at least one sequence without NaN$"):
+        with pytest.warns(UserWarning, match="sequence 0"):
+            mean_std([broken])
+    with pytest.raises(ParameterError_, match=r"sequence 0 contains NaN"):
+        mean_std([broken], skip_nan=False)
