@@ -153,3 +153,36 @@ def test_masked_mse_without_mask_and_with_an_empty_item():
     # No valid frame: the count is clamped to 1 and the loss is 0, not NaN.
     assert float(masked_mse(prediction, target, torch.zeros(1, 2, dtype=torch.bool))[0]) == 0.0
     assert float(masked_mse(prediction, target, torch.tensor([[False, True]]))[0]) == pytest.approx((9 + 25) / 2)
+
+
+def test_default_schedule_and_custom_beta_end():
+    diffusion = GaussianDiffusion()
+    assert diffusion.num_steps == 1000
+    assert diffusion.betas[0] == pytest.approx(1e-4, rel=1e-12) and diffusion.betas[-1] == pytest.approx(0.02, rel=1e-12)
+    # beta_end is rescaled by 1000 / N like beta_start: 0.01 * 10 at N = 100.
+    custom = GaussianDiffusion(100, beta_start=2e-4, beta_end=0.01)
+    assert custom.betas[0] == pytest.approx(2e-3, rel=1e-12) and custom.betas[-1] == pytest.approx(0.1, rel=1e-12)
+
+
+def test_schedule_error_states_the_rescaled_beta_and_the_minimum():
+    # N = 19: beta_end 0.02 * 1000 / 19 = 1.05263 > 1; 20 steps are needed.
+    with pytest.raises(ValueError, match=r"rescales beta_end to 1\.05263 > 1.*\(>= 20 with beta_end=0\.02\), got 19"):
+        GaussianDiffusion(19)
+    with pytest.raises(ValueError, match=r"rescales beta_end to 10 > 1"):
+        GaussianDiffusion(2)
+
+
+def test_training_loss_passes_the_timesteps_to_the_model():
+    diffusion = GaussianDiffusion(N_STEPS)
+    x0 = torch.zeros(2, 3, 1, dtype=torch.float64)
+    noise = torch.zeros_like(x0)
+    t = torch.tensor([4, 9])
+    # The model predicts x0_hat = t everywhere: the loss is t^2.
+    loss = diffusion.training_loss(lambda x_t, steps: steps[:, None, None].to(x_t.dtype).expand_as(x_t), x0, t, noise)
+    torch.testing.assert_close(loss, torch.tensor([16.0, 81.0], dtype=torch.float64))
+
+
+def test_masked_mse_of_a_single_valid_value():
+    # One valid frame of one feature: count 1, the loss is that squared error.
+    loss = masked_mse(torch.tensor([[[3.0], [7.0]]]), torch.zeros(1, 2, 1), torch.tensor([[True, False]]))
+    assert float(loss[0]) == 9.0
