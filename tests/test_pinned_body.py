@@ -1,0 +1,89 @@
+"""Forward kinematics inputs and outputs against an independent scipy FK (issue 16)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from independent_fk import reference_fk
+from motionkit import ParameterError
+from motionkit.body import SMPL_MALE_REST_JOINTS, SMPL_PARENTS_24, forward_kinematics, smpl_joints, smplx_body_joints
+
+
+@pytest.fixture
+def poses(rng):
+    return rng.normal(scale=0.4, size=(3, 24, 3))
+
+
+def test_rotation_matrices_give_the_axis_angle_result(poses, rng):
+    matrices = Rotation.from_rotvec(poses.reshape(-1, 3)).as_matrix().reshape(3, 24, 3, 3)
+    transl = rng.normal(size=(3, 3))
+    expected = reference_fk(poses, SMPL_MALE_REST_JOINTS, SMPL_PARENTS_24, transl)
+    out = forward_kinematics(matrices, rest_joints=SMPL_MALE_REST_JOINTS, parents=SMPL_PARENTS_24, translation=transl)
+    np.testing.assert_allclose(out, expected, atol=1e-12)
+
+
+def test_flat_and_wider_pose_layouts_use_the_first_joints(poses, rng):
+    expected = reference_fk(poses, SMPL_MALE_REST_JOINTS, SMPL_PARENTS_24)
+    np.testing.assert_allclose(smpl_joints(poses.reshape(3, 72)), expected, atol=1e-12)
+    # SMPL-H style poses (52 joints): only the first 24 rotations are used.
+    wide = np.concatenate([poses, rng.normal(size=(3, 28, 3))], axis=1)
+    np.testing.assert_allclose(smpl_joints(wide.reshape(3, 156)), expected, atol=1e-12)
+    np.testing.assert_allclose(smpl_joints(wide), expected, atol=1e-12)
+    # Extra rest rows and parents beyond the posed joints are ignored.
+    np.testing.assert_allclose(
+        forward_kinematics(poses[:, :22], rest_joints=SMPL_MALE_REST_JOINTS, parents=SMPL_PARENTS_24),
+        expected[:, :22], atol=1e-12,
+    )
+    np.testing.assert_allclose(smplx_body_joints(wide, rest_joints=SMPL_MALE_REST_JOINTS), expected[:, :22], atol=1e-12)
+
+
+ARGS = {"rest_joints": SMPL_MALE_REST_JOINTS, "parents": SMPL_PARENTS_24}
+
+
+@pytest.mark.parametrize(
+    ("rotations", "options", "message"),
+    [
+        (np.zeros((2, 24, 4)), {}, r"rotations must have shape \(T, J, 3\) \(axis-angle\) or \(T, J, 3, 3\), got \(2, 24, 4\)"),
+        (np.zeros((2, 24, 3, 2)), {}, r"got \(2, 24, 3, 2\)"),
+        (np.zeros((2, 24, 3)), {"rest_joints": np.zeros((23, 3))}, r"rest_joints must have shape \(24, 3\) or more rows, got \(23, 3\)"),
+        (np.zeros((2, 24, 3)), {"rest_joints": np.zeros((24, 2))}, r"rest_joints.*got \(24, 2\)"),
+        (np.zeros((2, 24, 3)), {"rest_joints": np.zeros(72)}, r"rest_joints.*got \(72,\)"),
+        (np.zeros((2, 24, 3)), {"parents": SMPL_PARENTS_24[:23]}, r"parents must list at least 24 joints, got 23"),
+        (np.zeros((2, 3, 3)), {"parents": [0, 0, 1]}, r"parents\[0\] == -1.*got \[0, 0, 1\]"),
+        (np.zeros((2, 3, 3)), {"parents": [-1, 2, 0]}, r"listed before its child.*got \[-1, 2, 0\]"),
+        (np.zeros((2, 3, 3)), {"parents": [-1, 1, 0]}, r"got \[-1, 1, 0\]"),
+        (np.zeros((2, 3, 3)), {"parents": [-1, 0, -1]}, r"got \[-1, 0, -1\]"),
+        (np.zeros((2, 24, 3)), {"translation": np.zeros((2, 2))}, r"translation must have shape \(2, 3\), got \(2, 2\)"),
+        (np.zeros((2, 24, 3)), {"translation": np.zeros(3)}, r"translation must have shape \(2, 3\), got \(3,\)"),
+    ],
+)
+def test_forward_kinematics_messages(rotations, options, message):
+    with pytest.raises(ParameterError, match=message):
+        forward_kinematics(rotations, **{**ARGS, **options})
+
+
+def test_valid_chains_of_three_joints():
+    # A chain 0 -> 1 -> 2 and a fork 0 -> {1, 2}, with 90 degree turns about z.
+    rest = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [2.0, 0.0, 0.0]])
+    turn = np.zeros((1, 3, 3))
+    turn[0, :, 2] = np.pi / 2
+    chain = forward_kinematics(turn, rest_joints=rest, parents=[-1, 0, 1])
+    np.testing.assert_allclose(chain[0], [[0, 0, 0], [0, 1, 0], [-1, 1, 0]], atol=1e-12)
+    fork = forward_kinematics(turn, rest_joints=rest, parents=[-1, 0, 0])
+    np.testing.assert_allclose(fork[0], [[0, 0, 0], [0, 1, 0], [0, 2, 0]], atol=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("function", "poses", "message"),
+    [
+        (smpl_joints, np.zeros((2, 71)), r"poses must have shape \(T, 72\) or \(T, 24, 3\) axis-angle, got \(2, 71\)"),
+        (smpl_joints, np.zeros((2, 69)), r"got \(2, 69\)"),
+        (smpl_joints, np.zeros((2, 23, 3)), r"got \(2, 23, 3\)"),
+        (smpl_joints, np.zeros((2, 24, 2)), r"got \(2, 24, 2\)"),
+    ],
+)
+def test_pose_shapes_are_named(function, poses, message):
+    with pytest.raises(ParameterError, match=message):
+        function(poses)
