@@ -123,8 +123,19 @@ def test_pfc_without_root_acceleration_is_nan_with_a_warning():
 
     joints = _pfc_clip(1)
     joints[:, 0] = 0.0
-    with pytest.warns(RuntimeWarning, match="never accelerates"):
+    with pytest.warns(RuntimeWarning, match=r"^the root never accelerates: PFC is undefined \(NaN\)$") as record:
         assert np.isnan(pfc(joints, fps=30, up_axis="y"))
+    assert record[0].filename == __file__
+
+
+def test_pfc_of_slow_motion_and_of_three_frames():
+    from motionkit.metrics import pfc
+
+    # All positions / 100: accelerations below 1 m/s^2, foot steps / 100 each:
+    # the normalised acceleration is unchanged, the product of steps is 10^-4 of it.
+    assert pfc(_pfc_clip(1) / 100.0, fps=10, up_axis="y") == pytest.approx(75.0e-4, rel=1e-9)
+    # Three frames: one acceleration (the first of the clip above), one foot product.
+    assert pfc(_pfc_clip(1)[:3], fps=10, up_axis="y") == pytest.approx(1e4 * 0.1 * 0.3 * 1.0, rel=1e-9)
 
 
 @pytest.mark.parametrize(
