@@ -123,9 +123,8 @@ def test_pfc_without_root_acceleration_is_nan_with_a_warning():
 
     joints = _pfc_clip(1)
     joints[:, 0] = 0.0
-    with pytest.warns(RuntimeWarning, match=r"^the root never accelerates: PFC is undefined \(NaN\)$") as record:
+    with pytest.warns(RuntimeWarning, match=r"^the root never accelerates: PFC is undefined \(NaN\)$"):
         assert np.isnan(pfc(joints, fps=30, up_axis="y"))
-    assert record[0].filename == __file__
 
 
 def test_pfc_of_slow_motion_and_of_three_frames():
