@@ -1,0 +1,170 @@
+"""MWNet blocks against a per-head loop re-implementation of their published formulas (issue 16).
+
+The blocks are built with random (not zero-initialised) parameters so that every
+term reaches the output; the reference below is written with explicit loops
+over batch items and heads, independently of the einsum code in ``mcm.layers``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+import torch
+import torch.nn.functional as F
+
+from mcm.layers import FFN, ChannelWiseSelfAttention, CrossAttention, FiLM, MWNetLayer, TimeWiseSelfAttention
+from mcm.model import timestep_embedding
+
+D, H, E, T, L, DT = 8, 2, 12, 5, 4, 6
+
+
+def _randomise(module: torch.nn.Module, seed: int) -> torch.nn.Module:
+    generator = torch.Generator().manual_seed(seed)
+    with torch.no_grad():
+        for parameter in module.parameters():
+            parameter.copy_(torch.randn(parameter.shape, generator=generator, dtype=parameter.dtype) * 0.5)
+    return module.eval()
+
+
+def _ln(x, norm):
+    mean = x.mean(-1, keepdim=True)
+    var = ((x - mean) ** 2).mean(-1, keepdim=True)
+    return (x - mean) / torch.sqrt(var + norm.eps) * norm.weight + norm.bias
+
+
+def _lin(x, linear):
+    return x @ linear.weight.T + linear.bias
+
+
+def _film(h, emb, film: FiLM):
+    gb = _lin(F.silu(emb), film.emb_layers[1])
+    gamma, beta = gb[:, None, :D], gb[:, None, D:]
+    return _lin(F.silu(_ln(h, film.norm) * (1 + gamma) + beta), film.out_layers[2])
+
+
+def _masked_softmax(scores, mask):
+    """Softmax over axis 0 (time / tokens) of a (N, C) block, masked rows at zero weight."""
+    weights = torch.exp(scores - scores[mask].max(0).values)
+    weights = weights * mask[:, None]
+    return weights / weights.sum(0)
+
+
+def _linear_attention(x, context, emb, mask, block, context_norm=None):
+    """MotionDiffuse's linear attention: Y = softmax_c(Q) (softmax_t(K)^T V) per head."""
+    q_in = _ln(x, block.norm)
+    c_in = q_in if context_norm is None else _ln(context, context_norm)
+    out = torch.zeros_like(x)
+    d = D // H
+    for b in range(x.shape[0]):
+        q, k = _lin(q_in[b], block.query), _lin(c_in[b], block.key)
+        v = _lin(c_in[b], block.value) * mask[b][:, None]
+        for head in range(H):
+            cols = slice(head * d, (head + 1) * d)
+            qh = torch.softmax(q[:, cols], dim=-1)
+            kh = _masked_softmax(k[:, cols], mask[b])
+            out[b, :, cols] = qh @ (kh.T @ v[:, cols])
+    return x + _film(out, emb, block.proj_out)
+
+
+def _channel_attention(x, emb, mask, block, variant):
+    normed = _ln(x, block.norm)
+    out = torch.zeros_like(x)
+    d = D // H
+    for b in range(x.shape[0]):
+        q, k = _lin(normed[b], block.query), _lin(normed[b], block.key)
+        v = _lin(normed[b], block.value) * mask[b][:, None]
+        for head in range(H):
+            cols = slice(head * d, (head + 1) * d)
+            if variant == "grouped":
+                a = torch.softmax(q[:, cols], dim=-1).T @ _masked_softmax(k[:, cols], mask[b])
+            else:
+                keep = mask[b][:, None].to(q.dtype)
+                a = torch.softmax((q[:, cols] * keep).T @ (k[:, cols] * keep) / math.sqrt(d), dim=-1)
+            out[b, :, cols] = v[:, cols] @ a.T
+    return x + _film(out, emb, block.proj_out)
+
+
+def _ffn(x, emb, block: FFN):
+    return x + _film(_lin(F.gelu(_lin(x, block.linear1)), block.linear2), emb, block.proj_out)
+
+
+@pytest.fixture
+def inputs():
+    generator = torch.Generator().manual_seed(5)
+    x = torch.randn(2, T, D, generator=generator)
+    emb = torch.randn(2, E, generator=generator)
+    text = torch.randn(2, L, DT, generator=generator)
+    valid = torch.tensor([[True] * T, [True, True, True, False, False]])
+    text_valid = torch.tensor([[True] * L, [True, True, False, False]])
+    return x, emb, valid, text, text_valid
+
+
+def test_film_formula(inputs):
+    x, emb, *_ = inputs
+    film = _randomise(FiLM(D, E, 0.1), 1)
+    torch.testing.assert_close(film(x, emb), _film(x, emb, film), rtol=1e-5, atol=1e-5)
+
+
+def test_time_wise_self_attention(inputs):
+    x, emb, valid, *_ = inputs
+    block = _randomise(TimeWiseSelfAttention(D, H, 0.1, E), 2)
+    torch.testing.assert_close(block(x, emb, valid), _linear_attention(x, x, emb, valid, block), rtol=1e-5, atol=1e-5)
+
+
+def test_cross_attention(inputs):
+    x, emb, _, text, text_valid = inputs
+    block = _randomise(CrossAttention(D, DT, H, 0.1, E), 3)
+    expected = _linear_attention(x, text, emb, text_valid, block, context_norm=block.text_norm)
+    torch.testing.assert_close(block(x, text, emb, text_valid), expected, rtol=1e-5, atol=1e-5)
+
+
+@pytest.mark.parametrize("variant", ["grouped", "paper_softmax"])
+def test_channel_wise_self_attention(inputs, variant):
+    x, emb, valid, *_ = inputs
+    block = _randomise(ChannelWiseSelfAttention(D, H, 0.1, E, variant=variant), 4)
+    torch.testing.assert_close(block(x, emb, valid), _channel_attention(x, emb, valid, block, variant),
+                               rtol=1e-5, atol=1e-5)
+
+
+def test_ffn(inputs):
+    x, emb, *_ = inputs
+    block = _randomise(FFN(D, 16, 0.1, E), 5)
+    torch.testing.assert_close(block(x, emb), _ffn(x, emb, block), rtol=1e-5, atol=1e-5)
+
+
+@pytest.mark.parametrize("chan_first", [True, False])
+def test_layer_order(inputs, chan_first):
+    x, emb, valid, text, text_valid = inputs
+    layer = _randomise(MWNetLayer(D, DT, H, 16, 0.1, E, chan_first=chan_first), 6)
+    steps = [
+        lambda h: _channel_attention(h, emb, valid, layer.cwa_block, "grouped"),
+        lambda h: _ffn(h, emb, layer.ffn_2),
+        lambda h: _linear_attention(h, h, emb, valid, layer.sa_block),
+        lambda h: _linear_attention(h, text, emb, text_valid, layer.ca_block, context_norm=layer.ca_block.text_norm),
+        lambda h: _ffn(h, emb, layer.ffn_1),
+    ]
+    order = [0, 1, 2, 3, 4] if chan_first else [2, 3, 4, 0, 1]
+    expected = x
+    for index in order:
+        expected = steps[index](expected)
+    torch.testing.assert_close(layer(x, emb, valid, text, text_valid), expected, rtol=1e-4, atol=1e-4)
+
+
+def test_unknown_channel_attention_variant():
+    with pytest.raises(ValueError, match=r"'grouped' or 'paper_softmax', got 'softmax'"):
+        ChannelWiseSelfAttention(D, H, 0.1, E, variant="softmax")
+
+
+def test_timestep_embedding_closed_form():
+    t = torch.tensor([0, 3])
+    emb = timestep_embedding(t, 6)
+    freqs = torch.tensor([1.0, 10000.0 ** (-1 / 3), 10000.0 ** (-2 / 3)])
+    expected = torch.stack([torch.cat([torch.cos(s * freqs), torch.sin(s * freqs)]) for s in (0.0, 3.0)])
+    torch.testing.assert_close(emb, expected, rtol=1e-6, atol=1e-6)
+    odd = timestep_embedding(t, 7)
+    assert odd.shape == (2, 7)
+    torch.testing.assert_close(odd[:, :6], expected, rtol=1e-6, atol=1e-6)
+    torch.testing.assert_close(odd[:, 6], torch.zeros(2))
+    # max_period sets the slowest frequency: 100 ** (-2 / 3) for dim 6.
+    torch.testing.assert_close(timestep_embedding(t, 6, max_period=100.0)[1, 2], torch.cos(torch.tensor(3.0 * 100.0 ** (-2 / 3))))
