@@ -188,6 +188,24 @@ def _explained(module: str, diff: str, equivalents: list[dict]) -> dict | None:
     return None
 
 
+def _classify(result: dict, equivalents: list[dict]) -> None:
+    """Mark the mutants that ``scripts/mutation_equivalents.json`` explains (in place)."""
+    for entry in result["mutants"].values():
+        status = entry.get("mutmut_status", entry["status"])
+        entry["status"] = status
+        entry.pop("reason", None)
+        if "diff" not in entry:
+            continue
+        explained = _explained(result["module"], entry["diff"], equivalents)
+        # "import-time": code that runs only while the module is imported,
+        # before mutmut switches a mutant on (mutmut reports "no tests").
+        kind = explained.get("kind", "equivalent") if explained else None
+        if (kind == "equivalent" and status == "survived") or (
+            kind == "import-time" and status in ("no tests", "survived")
+        ):
+            entry.update(status=kind, reason=explained["reason"])
+
+
 def run_module(module: str, workdir: Path, *, sample: int | None, seed: int, timeout: float | None) -> dict:
     """Mutate one module, run its tests against every (or a sample of) mutant, store the outcome."""
     project = _prepare(module, workdir)
@@ -208,18 +226,11 @@ def run_module(module: str, workdir: Path, *, sample: int | None, seed: int, tim
     open_names = [n for n in chosen if statuses.get(n, "not checked") not in KILLED_STATUSES]
     diffs = _diffs(project, module, open_names)
     for name in chosen:
-        entry = {"status": statuses.get(name, "not checked")}
+        entry = {"status": statuses.get(name, "not checked"), "mutmut_status": statuses.get(name, "not checked")}
         if name in diffs:
             entry["diff"] = diffs[name]
-            explained = _explained(module, entry["diff"], equivalents)
-            # "import-time": code that runs only while the module is imported,
-            # before mutmut switches a mutant on (mutmut reports "no tests").
-            kind = explained.get("kind", "equivalent") if explained else None
-            if (kind == "equivalent" and entry["status"] == "survived") or (
-                kind == "import-time" and entry["status"] in ("no tests", "survived")
-            ):
-                entry.update(status=kind, reason=explained["reason"])
         result["mutants"][name] = entry
+    _classify(result, equivalents)
     out = workdir / "results" / (module.replace("/", "__").removesuffix(".py") + ".json")
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(result, indent=1))
@@ -290,6 +301,9 @@ def main(argv: list[str] | None = None) -> int:
                   f"{s['equivalent']} equivalent, {result['seconds']} s", flush=True)
     stored = sorted((args.workdir / "results").glob("*.json"))
     results = [json.loads(p.read_text()) for p in stored]
+    equivalents = _equivalents()
+    for result in results:
+        _classify(result, equivalents)
     order = {m: i for i, m in enumerate(MODULES)}
     results.sort(key=lambda r: order.get(r["module"], len(order)))
     report = args.report or args.workdir / "mutation_report.md"
