@@ -306,3 +306,31 @@ def test_mean_std_skips_every_nan_sequence_with_a_warning():
             mean_std([broken])
     with pytest.raises(ParameterError_, match=r"sequence 0 contains NaN"):
         mean_std([broken], skip_nan=False)
+
+
+# --- IK rotations of a bone pointing against its rest direction -----------------------------------
+
+def _rotation_from_6d(six: np.ndarray) -> np.ndarray:
+    """Rotation matrix from its first two columns (HumanML3D's 6D layout: column 0, then column 1)."""
+    c1, c2 = six[:3], six[3:]
+    return np.stack([c1, c2, np.cross(c1, c2)], axis=1)
+
+
+def test_ik_rotation_of_a_bone_opposite_its_rest_direction(walking):
+    # The left thigh (bone 3: left hip -> left knee, rest direction -y) points
+    # straight up on every frame.  At frame 0 the root rotation is the identity,
+    # so swing(left hip) = R(bone 0) and swing(left knee) = R(bone 0) R(bone 3),
+    # which must take the rest directions (+x and -y, HumanML3D's t2m_raw_offsets)
+    # onto the bones of the canonical positions.
+    joints = walking.astype(np.float64).copy()
+    thigh = np.linalg.norm(joints[0, 4] - joints[0, 1])
+    joints[:, 4] = joints[:, 1] + [0.0, thigh, 0.0]
+    features = joints_to_hml263(joints)
+    assert np.all(np.isfinite(features))
+    canonical = canonical_positions(joints)[0]
+    r_hip = _rotation_from_6d(features[0, 67:73].astype(np.float64))
+    r_knee = r_hip @ _rotation_from_6d(features[0, 67 + 18 : 67 + 24].astype(np.float64))
+    hip_dir = (canonical[1] - canonical[0]) / np.linalg.norm(canonical[1] - canonical[0])
+    np.testing.assert_allclose(r_hip @ [1.0, 0.0, 0.0], hip_dir, atol=1e-5)
+    np.testing.assert_allclose(r_knee @ [0.0, -1.0, 0.0], [0.0, 1.0, 0.0], atol=1e-5)
+    np.testing.assert_allclose(r_knee.T @ r_knee, np.eye(3), atol=1e-5)

@@ -51,7 +51,7 @@ def test_bas_empty_sets():
     assert beat_align_score([], [3, 4], variant="fact") == 0.0
     assert beat_align_score([3, 4], [], variant="fact") == 0.0
     assert beat_align_score([3, 4], []) == 0.0
-    with pytest.warns(RuntimeWarning, match="no music beats"):
+    with pytest.warns(RuntimeWarning, match=r"^no music beats: the Bailando beat alignment score is undefined \(NaN\)$"):
         assert np.isnan(beat_align_score([], [3, 4]))
 
 
