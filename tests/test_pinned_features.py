@@ -334,3 +334,20 @@ def test_ik_rotation_of_a_bone_opposite_its_rest_direction(walking):
     np.testing.assert_allclose(r_hip @ [1.0, 0.0, 0.0], hip_dir, atol=1e-5)
     np.testing.assert_allclose(r_knee @ [0.0, -1.0, 0.0], [0.0, 1.0, 0.0], atol=1e-5)
     np.testing.assert_allclose(r_knee.T @ r_knee, np.eye(3), atol=1e-5)
+
+
+def test_root_trajectory_is_scaled_by_the_frame_0_leg_ratio(walking, humanml3d_dir):
+    # Retargeting scales the root trajectory by target leg / source leg
+    # (right thigh + shin) measured on frame 0 only: a longer shin on frame 1
+    # must not change the scale.  The target leg comes from the released
+    # (retargeted) HumanML3D positions.
+    joints = walking.astype(np.float64).copy()
+    joints[1, 8] += [0.0, -0.1, 0.0]
+    released = np.load(humanml3d_dir / "new_joints" / "012314.npy").astype(np.float64)[0]
+    target_leg = np.linalg.norm(released[5] - released[2]) + np.linalg.norm(released[8] - released[5])
+    source_leg = np.linalg.norm(joints[0, 5] - joints[0, 2]) + np.linalg.norm(joints[0, 8] - joints[0, 5])
+    canonical = canonical_positions(joints)
+    # Horizontal root displacements are scaled, then turned about +y (length kept).
+    moved = np.linalg.norm((canonical[1:, 0] - canonical[0, 0])[:, [0, 2]], axis=1)
+    source = np.linalg.norm((joints[1:, 0] - joints[0, 0])[:, [0, 2]], axis=1)
+    np.testing.assert_allclose(moved, source * target_leg / source_leg, rtol=1e-5, atol=1e-7)

@@ -258,3 +258,13 @@ def test_diversity_refuses_bad_pair_counts(n_pairs, message):
 
     with pytest.raises(ParameterError, match=message):
         diversity(np.eye(3), n_pairs=n_pairs)
+
+
+def test_diversity_of_two_samples_and_bad_sets():
+    from motionkit.metrics import diversity
+
+    assert diversity(np.array([[1.0, 1.0], [4.0, 5.0]])) == pytest.approx(5.0, rel=1e-12)
+    with pytest.raises(ParameterError, match=r"^feats must have at least 2 rows"):
+        diversity(np.zeros((1, 3)))
+    with pytest.raises(ParameterError, match=r"^feats\b"):
+        diversity(np.zeros(3))
