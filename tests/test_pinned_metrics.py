@@ -268,3 +268,90 @@ def test_diversity_of_two_samples_and_bad_sets():
         diversity(np.zeros((1, 3)))
     with pytest.raises(ParameterError, match=r"^feats\b"):
         diversity(np.zeros(3))
+
+
+# --- text-to-motion metrics -------------------------------------------------------------------
+
+def _one_by_one(values):
+    """A replication function returning the given values in turn (ignores its generator)."""
+    remaining = iter(values)
+    return lambda generator: next(remaining)
+
+
+def test_distance_matrix_is_clamped_at_zero_for_identical_rows():
+    from motionkit.metrics.t2m import euclidean_distance_matrix
+
+    # |a|^2 + |b|^2 - 2 a.b rounds below zero for large identical rows; the distance is 0, not NaN.
+    a = np.array([[1e8, 1.0, 3.0], [0.5, 0.25, 0.0]])
+    d = euclidean_distance_matrix(a, a)
+    assert np.all(np.isfinite(d)) and np.all(np.diag(d) == 0.0)
+    assert d[1, 0] == pytest.approx(np.linalg.norm(a[1] - a[0]), rel=1e-12)
+    with pytest.raises(ParameterError, match=r"expected two arrays \(\.\.\., N1, D\) and \(\.\.\., N2, D\), got \(3,\) and \(3, 2\)"):
+        euclidean_distance_matrix(np.zeros(3), np.zeros((3, 2)))
+    with pytest.raises(ParameterError, match=r"got \(3, 2\) and \(3, 4\)"):
+        euclidean_distance_matrix(np.zeros((3, 2)), np.zeros((3, 4)))
+
+
+def test_replication_statistics_closed_form():
+    from motionkit.metrics.t2m import replicate, replication_statistics
+
+    mean, ci = replication_statistics([1.0, 2.0, 3.0, 6.0])
+    assert isinstance(mean, float) and mean == pytest.approx(3.0)
+    assert ci == pytest.approx(1.96 * np.sqrt(3.5) / 2.0, rel=1e-12)  # population std sqrt(3.5), n = 4
+    means, cis = replication_statistics(np.array([[0.0, 1.0], [2.0, 1.0]]))
+    np.testing.assert_allclose(means, [1.0, 1.0])
+    np.testing.assert_allclose(cis, [1.96 * 1.0 / np.sqrt(2), 0.0])
+    with pytest.raises(ParameterError, match=r"one row per replication, got shape \(\)"):
+        replication_statistics(1.0)
+    with pytest.raises(ParameterError, match=r"one row per replication, got shape \(0,\)"):
+        replication_statistics([])
+    # replicate: n calls on one generator, dict results summarised per key.
+    values = iter([1.0, 2.0, 3.0, 6.0])
+    assert replicate(lambda g: next(values), n=4) == (pytest.approx(3.0), pytest.approx(1.96 * np.sqrt(3.5) / 2))
+    dicts = iter([{"a": 1.0, "b": 0.0}, {"a": 3.0, "b": 0.0}])
+    means, cis = replicate(lambda g: next(dicts), n=2)
+    assert means == {"a": pytest.approx(2.0), "b": 0.0} and cis["b"] == 0.0
+    assert cis["a"] == pytest.approx(1.96 * 1.0 / np.sqrt(2))
+
+
+@pytest.mark.parametrize(
+    ("call", "message"),
+    [
+        (lambda m: m.replicate(3), r"^fn must be callable, got 3$"),
+        (lambda m: m.replicate(lambda g: 1.0, n=0), r"^n must be a positive integer, got 0$"),
+        (lambda m: m.replicate(lambda g: 1.0, n=True), r"^n must be a positive integer, got True$"),
+        (lambda m: m.replicate(_one_by_one([{"a": 1.0}, {"b": 1.0}]), n=2),
+         r"^fn must return dicts with the same keys in every replication$"),
+        (lambda m: m.matching_score(np.zeros((3, 2)), np.zeros((4, 2))),
+         r"text_emb and motion_emb must be paired row by row with the same shape \(N, D\), got \(3, 2\) and \(4, 2\)"),
+        (lambda m: m.matching_score(np.zeros(3), np.zeros(3)), r"^text_emb must have shape \(N, D\), got \(3,\)$"),
+        (lambda m: m.matching_score(np.zeros((3, 2)), np.array([["a", "b"]] * 3)), r"^motion_emb must be a numeric array"),
+        (lambda m: m.matching_score(np.zeros((3, 0)), np.zeros((3, 0))), r"^text_emb has no embedding dimensions \(shape \(3, 0\)\)$"),
+        (lambda m: m.matching_score(np.full((3, 2), np.nan), np.zeros((3, 2))), r"^text_emb contains NaN"),
+        (lambda m: m.r_precision(np.zeros((8, 2)), np.zeros((8, 2)), batch_size=4, top_k=5), r"^top_k must be <= batch_size \(4\), got 5$"),
+        (lambda m: m.r_precision(np.zeros((3, 2)), np.zeros((3, 2)), batch_size=4, top_k=2), r"at least one full batch of 4 pairs, got 3"),
+        (lambda m: m.r_precision(np.zeros((8, 2)), np.zeros((8, 2)), batch_size=0), r"^batch_size must be a positive integer, got 0$"),
+        (lambda m: m.multimodality(np.zeros((2, 1, 3))), r"at least 1 text and 2 generations per text, got shape \(2, 1, 3\)"),
+        (lambda m: m.multimodality(np.zeros((2, 3))), r"^emb must have shape \(C, R, D\), got \(2, 3\)$"),
+        (lambda m: m.multimodality(np.zeros((2, 3, 2)), n_pairs=3),
+         r"^n_pairs \(3\) must be smaller than the number of generations per text \(3\), as the reference asserts; got emb of shape \(2, 3, 2\)$"),
+        (lambda m: m.multimodality(np.zeros((2, 3, 2)), n_pairs=0), r"^n_pairs must be a positive integer, got 0$"),
+    ],
+)
+def test_t2m_messages(call, message):
+    import motionkit.metrics.t2m as t2m
+
+    with pytest.raises(ParameterError, match=message):
+        call(t2m)
+
+
+def test_r_precision_top_k_counts_and_matching_score():
+    from motionkit.metrics.t2m import matching_score, r_precision
+
+    # One batch of 3: text i is nearest to motion i, second nearest to motion (i + 1) % 3.
+    text = np.array([[0.0, 0.0], [10.0, 0.0], [0.0, 10.0]])
+    motion = text + np.array([[0.1, 0.0], [0.0, 0.2], [0.3, 0.0]])
+    np.testing.assert_allclose(r_precision(text, motion, batch_size=3, top_k=2), [1.0, 1.0])
+    swapped = motion[[1, 0, 2]]
+    np.testing.assert_allclose(r_precision(text, swapped, batch_size=3, top_k=3), [1 / 3, 1.0, 1.0])
+    assert matching_score(text, motion) == pytest.approx((0.1 + 0.2 + 0.3) / 3, rel=1e-12)
