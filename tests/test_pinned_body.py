@@ -87,3 +87,27 @@ def test_valid_chains_of_three_joints():
 def test_pose_shapes_are_named(function, poses, message):
     with pytest.raises(ParameterError, match=message):
         function(poses)
+
+
+def test_npz_members_before_the_required_keys_are_skipped(tmp_path, rng):
+    # A model file whose first members are not model arrays: every required
+    # key after them is still read.  J = J_regressor (v_template + shapedirs . betas).
+    from motionkit.body import load_body_model
+
+    n_vertices, n_betas = 60, 10
+    parents = np.array(SMPL_PARENTS_24)
+    regressor = rng.dirichlet(np.ones(n_vertices), size=24)
+    model = {
+        "a_note": np.array([1.0]),
+        "b_extra": np.zeros((2, 2)),
+        "v_template": rng.normal(0, 0.3, (n_vertices, 3)),
+        "shapedirs": rng.normal(0, 0.01, (n_vertices, 3, n_betas)),
+        "J_regressor": regressor,
+        "kintree_table": np.stack([np.where(parents < 0, 4294967295, parents), np.arange(24)]).astype(np.int64),
+    }
+    path = tmp_path / "SMPL_NEUTRAL.npz"
+    np.savez(path, **model)
+    body = load_body_model(path)
+    betas = rng.normal(size=n_betas)
+    expected = regressor @ (model["v_template"] + model["shapedirs"] @ betas)
+    np.testing.assert_allclose(body.rest_joints(betas), expected, atol=1e-12)

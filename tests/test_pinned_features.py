@@ -183,7 +183,7 @@ def walking(humanml3d_dir):
     [
         (lambda j: j * 100.0, r"centimetres"),
         (lambda j: j * 0.1, r"joint order"),
-        (lambda j: j[..., [0, 2, 1]], r"z-up"),
+        (lambda j: j[..., [0, 2, 1]], r"z-up.*expected y-up: convert with joints\[\.\.\., \[0, 2, 1\]\] \* \[1, 1, -1\] \(or pass "),
         (lambda j: j[:, :21], r"\b22\b"),
         (lambda j: j[:1], r"\b2\b"),
     ],
@@ -351,3 +351,41 @@ def test_root_trajectory_is_scaled_by_the_frame_0_leg_ratio(walking, humanml3d_d
     moved = np.linalg.norm((canonical[1:, 0] - canonical[0, 0])[:, [0, 2]], axis=1)
     source = np.linalg.norm((joints[1:, 0] - joints[0, 0])[:, [0, 2]], axis=1)
     np.testing.assert_allclose(moved, source * target_leg / source_leg, rtol=1e-5, atol=1e-7)
+
+
+def _rotate_about_x(joints, degrees):
+    from scipy.spatial.transform import Rotation
+
+    return Rotation.from_euler("x", degrees, degrees=True).apply(joints.reshape(-1, 3)).reshape(joints.shape)
+
+
+def test_z_up_check_uses_the_pelvis_to_neck_direction(walking):
+    # Lying (z-up) clip with the left collar and the left hip moved off the
+    # spine: only pelvis (0) -> neck (12) decides.
+    from motionkit import ParameterError
+
+    lying = walking.astype(np.float64)[..., [0, 2, 1]].copy()
+    lying[:, 13] = lying[:, 0] + [0.0, 0.5, 0.0]
+    lying[:, 1] = lying[:, 12] - [0.0, 0.5, 0.0]
+    with pytest.raises(ParameterError, match="z-up"):
+        joints_to_hml263(lying)
+
+
+def test_z_up_check_thresholds(walking):
+    # Tilting the upright clip about x moves the mean spine direction from y
+    # towards z; it is refused only when |z| > 0.8 *and* |y| < 0.3.
+    from motionkit import ParameterError
+
+    def mean_spine(joints):
+        spine = joints[:, 12] - joints[:, 0]
+        return (spine / np.linalg.norm(spine, axis=1, keepdims=True)).mean(axis=0)
+
+    for degrees, refused in ((60.0, False), (76.0, True)):
+        tilted = _rotate_about_x(walking.astype(np.float64), degrees)
+        y, z = np.abs(mean_spine(tilted)[1:])
+        assert z > 0.8 and (y < 0.3) == refused, (degrees, y, z)
+        if refused:
+            with pytest.raises(ParameterError, match="z-up"):
+                joints_to_hml263(tilted)
+        else:
+            assert joints_to_hml263(tilted).shape == (39, 263)

@@ -355,3 +355,12 @@ def test_r_precision_top_k_counts_and_matching_score():
     swapped = motion[[1, 0, 2]]
     np.testing.assert_allclose(r_precision(text, swapped, batch_size=3, top_k=3), [1 / 3, 1.0, 1.0])
     assert matching_score(text, motion) == pytest.approx((0.1 + 0.2 + 0.3) / 3, rel=1e-12)
+
+
+def test_diversity_with_a_single_sampled_pair():
+    from motionkit.metrics import diversity
+
+    feats = np.arange(12.0).reshape(6, 2) ** 2
+    state = np.random.RandomState(5)
+    i, j = state.choice(6, 1, replace=False)[0], state.choice(6, 1, replace=False)[0]
+    assert diversity(feats, n_pairs=1, rng=np.random.RandomState(5)) == pytest.approx(np.linalg.norm(feats[i] - feats[j]))
