@@ -111,3 +111,39 @@ def test_npz_members_before_the_required_keys_are_skipped(tmp_path, rng):
     betas = rng.normal(size=n_betas)
     expected = regressor @ (model["v_template"] + model["shapedirs"] @ betas)
     np.testing.assert_allclose(body.rest_joints(betas), expected, atol=1e-12)
+
+
+def _model_arrays(rng, n_vertices=60, n_betas=10):
+    parents = np.array(SMPL_PARENTS_24)
+    return {
+        "v_template": rng.normal(0, 0.3, (n_vertices, 3)),
+        "shapedirs": rng.normal(0, 0.01, (n_vertices, 3, n_betas)),
+        "J_regressor": rng.dirichlet(np.ones(n_vertices), size=24),
+        "kintree_table": np.stack([np.where(parents < 0, 4294967295, parents), np.arange(24)]).astype(np.int64),
+    }
+
+
+def test_npz_object_members_of_any_size_and_header_version(tmp_path, rng):
+    # An object-dtype member with many elements (kintree_table as Python ints),
+    # written with the version 2.0 .npy header, is read by the restricted unpickler.
+    import zipfile
+
+    from numpy.lib import format as npy_format
+
+    from motionkit.body import load_body_model
+
+    model = _model_arrays(rng)
+    path = tmp_path / "SMPLH_NEUTRAL.npz"
+    with zipfile.ZipFile(path, "w") as archive:
+        for name, value in model.items():
+            with archive.open(name + ".npy", "w") as member:
+                if name == "kintree_table":
+                    npy_format.write_array(member, value.astype(object), version=(2, 0), allow_pickle=True)
+                else:
+                    npy_format.write_array(member, value, version=(1, 0))
+    body = load_body_model(path)
+    betas = rng.normal(size=10)
+    expected = model["J_regressor"] @ (model["v_template"] + model["shapedirs"] @ betas)
+    np.testing.assert_allclose(body.rest_joints(betas), expected, atol=1e-12)
+    # Betas as a (1, 10) row are flattened.
+    np.testing.assert_allclose(body.rest_joints(betas[None]), expected, atol=1e-12)

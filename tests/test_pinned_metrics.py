@@ -364,3 +364,36 @@ def test_diversity_with_a_single_sampled_pair():
     state = np.random.RandomState(5)
     i, j = state.choice(6, 1, replace=False)[0], state.choice(6, 1, replace=False)[0]
     assert diversity(feats, n_pairs=1, rng=np.random.RandomState(5)) == pytest.approx(np.linalg.norm(feats[i] - feats[j]))
+
+
+def test_frechet_distance_of_float32_inputs_is_computed_in_float64():
+    from motionkit.metrics import frechet_distance
+
+    mu1, mu2 = np.array([0.1, 0.7], dtype=np.float32), np.array([0.3, -0.2], dtype=np.float32)
+    s1, s2 = np.diag([0.3, 1.7]).astype(np.float32), np.diag([2.2, 0.05]).astype(np.float32)
+    m1, m2, d1, d2 = (a.astype(np.float64) for a in (mu1, mu2, np.diag(s1), np.diag(s2)))
+    expected = np.sum((m1 - m2) ** 2) + np.sum((np.sqrt(d1) - np.sqrt(d2)) ** 2)
+    assert frechet_distance(mu1, s1, mu2, s2) == pytest.approx(expected, rel=1e-13)
+
+
+def test_fid_of_two_samples_per_set():
+    from motionkit.metrics import fid
+
+    # 1-D: means 1 and 3, unbiased variances 2 and 8: FD = 4 + (sqrt 2 - sqrt 8)^2 = 6.
+    assert fid(np.array([[0.0], [2.0]]), np.array([[1.0], [5.0]])) == pytest.approx(6.0, rel=1e-12)
+
+
+def test_normalize_by_single_rows_names_and_blown_up_columns():
+    from motionkit.metrics import normalize_by
+
+    gt_n, pred_n = normalize_by(np.array([[1.0, 2.0]]), np.array([[1.0, 2.0]]))
+    np.testing.assert_array_equal(gt_n, 0.0)
+    np.testing.assert_array_equal(pred_n, 0.0)
+    # Columns 1 and 2 are constant in gt; the prediction differs only in column 2.
+    gt = np.array([[0.0, 5.0, 7.0], [1.0, 5.0, 7.0]])
+    with pytest.warns(RuntimeWarning, match=r"columns \[2\] are constant"):
+        normalize_by(gt, np.array([[0.5, 5.0, 8.0]]))
+    with pytest.raises(ParameterError, match=r"^gt\b"):
+        normalize_by(np.zeros(3), np.zeros((2, 3)))
+    with pytest.raises(ParameterError, match=r"^pred\b"):
+        normalize_by(np.zeros((2, 3)), np.zeros(3))

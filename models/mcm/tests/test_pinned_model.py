@@ -149,6 +149,10 @@ def test_layer_order(inputs, chan_first):
     for index in order:
         expected = steps[index](expected)
     torch.testing.assert_close(layer(x, emb, valid, text, text_valid), expected, rtol=1e-4, atol=1e-4)
+    if chan_first:
+        # chan_first=True is the default (the MCM config).
+        default = _randomise(MWNetLayer(D, DT, H, 16, 0.1, E), 6)
+        torch.testing.assert_close(default(x, emb, valid, text, text_valid), expected, rtol=1e-4, atol=1e-4)
 
 
 def test_unknown_channel_attention_variant():
