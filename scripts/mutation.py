@@ -206,11 +206,26 @@ def _classify(result: dict, equivalents: list[dict]) -> None:
             entry.update(status=kind, reason=explained["reason"])
 
 
-def run_module(module: str, workdir: Path, *, sample: int | None, seed: int, timeout: float | None) -> dict:
-    """Mutate one module, run its tests against every (or a sample of) mutant, store the outcome."""
+def _result_path(workdir: Path, module: str) -> Path:
+    return workdir / "results" / (module.replace("/", "__").removesuffix(".py") + ".json")
+
+
+def run_module(
+    module: str, workdir: Path, *, sample: int | None, seed: int, timeout: float | None, rerun_open: bool = False
+) -> dict:
+    """Mutate one module, run its tests against every (or a sample of) mutant, store the outcome.
+
+    ``rerun_open``: run only the mutants the stored result did not count as
+    killed (after tests were added) and merge; killed ones stay killed.
+    """
+    previous = json.loads(_result_path(workdir, module).read_text()) if rerun_open else None
     project = _prepare(module, workdir)
     names = _mutant_names(project, module)
     chosen = sorted(random.Random(f"{seed}:{module}").sample(names, sample)) if sample and sample < len(names) else names
+    if previous is not None:
+        if previous["generated"] != len(names):
+            raise SystemExit(f"{module}: the code changed since the stored run; run it again in full")
+        chosen = [n for n, m in previous["mutants"].items() if m.get("mutmut_status", m["status"]) not in KILLED_STATUSES]
     started = datetime.datetime.now(datetime.timezone.utc)
     try:
         finished = _mutmut(project, "run", "--max-children", "1", *chosen, timeout=timeout)
@@ -231,7 +246,12 @@ def run_module(module: str, workdir: Path, *, sample: int | None, seed: int, tim
             entry["diff"] = diffs[name]
         result["mutants"][name] = entry
     _classify(result, equivalents)
-    out = workdir / "results" / (module.replace("/", "__").removesuffix(".py") + ".json")
+    if previous is not None:
+        merged = previous["mutants"]
+        merged.update(result["mutants"])
+        result.update(mutants=merged, sampled=previous["sampled"], seed=previous["seed"],
+                      started=previous["started"], reruns=previous.get("reruns", []) + [result["started"]])
+    out = _result_path(workdir, module)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(result, indent=1))
     return result
@@ -262,6 +282,8 @@ def write_report(results: list[dict], path: Path, command: str) -> None:
         for key in totals:
             totals[key] += s[key]
         run = f"sample of {s['mutants']} / {result['generated']} (seed {result['seed']})" if result["sampled"] else "full"
+        if result.get("reruns"):
+            run += f", open mutants re-run {len(result['reruns'])}x"
         lines.append(f"| {result['module']} | {s['mutants']} | {s['killed']} | {s['equivalent']} | "
                      f"{s['import_time']} | {s['survived']} | {s['score']:.1f} % | {run} |")
     tested = totals["mutants"] - totals["equivalent"] - totals["import_time"]
@@ -288,6 +310,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--workdir", type=Path, default=Path("/tmp/motionkit-mutation"))
     parser.add_argument("--report", type=Path, help="markdown report (default: <workdir>/mutation_report.md)")
     parser.add_argument("--report-only", action="store_true", help="only rebuild the report from stored results")
+    parser.add_argument("--rerun-open", action="store_true",
+                        help="re-run only the mutants a stored run did not kill (after adding tests) and merge")
     args = parser.parse_args(argv)
     unknown = [m for m in args.modules if m not in MODULES]
     if unknown:
@@ -295,7 +319,8 @@ def main(argv: list[str] | None = None) -> int:
     modules = args.modules or list(MODULES)
     if not args.report_only:
         for module in modules:
-            result = run_module(module, args.workdir, sample=args.sample, seed=args.seed, timeout=args.timeout)
+            result = run_module(module, args.workdir, sample=args.sample, seed=args.seed, timeout=args.timeout,
+                                rerun_open=args.rerun_open)
             s = _summary(result)
             print(f"{module}: {s['killed']}/{s['mutants'] - s['equivalent']} killed ({s['score']:.1f} %), "
                   f"{s['equivalent']} equivalent, {result['seconds']} s", flush=True)
