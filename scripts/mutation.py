@@ -198,10 +198,11 @@ def _classify(result: dict, equivalents: list[dict]) -> None:
             continue
         explained = _explained(result["module"], entry["diff"], equivalents)
         # "import-time": code that runs only while the module is imported,
-        # before mutmut switches a mutant on (mutmut reports "no tests").
+        # before mutmut switches a mutant on (mutmut reports "no tests", or stops
+        # early and leaves them "not checked" when no test reaches any mutant).
         kind = explained.get("kind", "equivalent") if explained else None
         if (kind == "equivalent" and status == "survived") or (
-            kind == "import-time" and status in ("no tests", "survived")
+            kind == "import-time" and status in ("no tests", "survived", "not checked")
         ):
             entry.update(status=kind, reason=explained["reason"])
 
