@@ -147,3 +147,19 @@ def test_npz_object_members_of_any_size_and_header_version(tmp_path, rng):
     np.testing.assert_allclose(body.rest_joints(betas), expected, atol=1e-12)
     # Betas as a (1, 10) row are flattened.
     np.testing.assert_allclose(body.rest_joints(betas[None]), expected, atol=1e-12)
+
+
+def test_rest_joints_accept_trailing_zero_betas_and_name_bad_ones(tmp_path, rng):
+    from motionkit.body import load_body_model
+
+    model = _model_arrays(rng)
+    np.savez(tmp_path / "SMPL_NEUTRAL.npz", **model)
+    body = load_body_model(tmp_path / "SMPL_NEUTRAL.npz")
+    betas = rng.normal(size=10)
+    expected = model["J_regressor"] @ (model["v_template"] + model["shapedirs"] @ betas)
+    # Zero coefficients beyond the model's 10 shape directions are allowed (and dropped).
+    np.testing.assert_allclose(body.rest_joints(np.concatenate([betas, [0.0, 0.0]])), expected, atol=1e-12)
+    with pytest.raises(ValueError, match=r"only 10 shape directions"):
+        body.rest_joints(np.concatenate([betas, [0.0, 1.0]]))
+    with pytest.raises(ParameterError, match=r"^betas contains NaN or inf values$"):
+        body.rest_joints(np.full(10, np.nan))

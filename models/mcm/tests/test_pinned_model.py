@@ -133,12 +133,12 @@ def test_ffn(inputs):
     torch.testing.assert_close(block(x, emb), _ffn(x, emb, block), rtol=1e-5, atol=1e-5)
 
 
-@pytest.mark.parametrize("chan_first", [True, False])
-def test_layer_order(inputs, chan_first):
+@pytest.mark.parametrize(("chan_first", "channel_attention"), [(True, "grouped"), (False, "grouped"), (True, "paper_softmax")])
+def test_layer_order(inputs, chan_first, channel_attention):
     x, emb, valid, text, text_valid = inputs
-    layer = _randomise(MWNetLayer(D, DT, H, 16, 0.1, E, chan_first=chan_first), 6)
+    layer = _randomise(MWNetLayer(D, DT, H, 16, 0.1, E, chan_first=chan_first, channel_attention=channel_attention), 6)
     steps = [
-        lambda h: _channel_attention(h, emb, valid, layer.cwa_block, "grouped"),
+        lambda h: _channel_attention(h, emb, valid, layer.cwa_block, channel_attention),
         lambda h: _ffn(h, emb, layer.ffn_2),
         lambda h: _linear_attention(h, h, emb, valid, layer.sa_block),
         lambda h: _linear_attention(h, text, emb, text_valid, layer.ca_block, context_norm=layer.ca_block.text_norm),
@@ -149,8 +149,8 @@ def test_layer_order(inputs, chan_first):
     for index in order:
         expected = steps[index](expected)
     torch.testing.assert_close(layer(x, emb, valid, text, text_valid), expected, rtol=1e-4, atol=1e-4)
-    if chan_first:
-        # chan_first=True is the default (the MCM config).
+    if chan_first and channel_attention == "grouped":
+        # chan_first=True and grouped channel attention are the defaults (the MCM config).
         default = _randomise(MWNetLayer(D, DT, H, 16, 0.1, E), 6)
         torch.testing.assert_close(default(x, emb, valid, text, text_valid), expected, rtol=1e-4, atol=1e-4)
 
