@@ -163,3 +163,15 @@ def test_rest_joints_accept_trailing_zero_betas_and_name_bad_ones(tmp_path, rng)
         body.rest_joints(np.concatenate([betas, [0.0, 1.0]]))
     with pytest.raises(ParameterError, match=r"^betas contains NaN or inf values$"):
         body.rest_joints(np.full(10, np.nan))
+
+
+def test_parents_may_be_any_integer_like_array(poses):
+    expected = reference_fk(poses, SMPL_MALE_REST_JOINTS, SMPL_PARENTS_24)
+    for parents in (np.asarray(SMPL_PARENTS_24)[None], np.asarray(SMPL_PARENTS_24, dtype=float)):
+        out = forward_kinematics(poses, rest_joints=SMPL_MALE_REST_JOINTS, parents=parents)
+        np.testing.assert_allclose(out, expected, atol=1e-12)
+
+
+def test_smplx_body_joints_names_its_pose_shape():
+    with pytest.raises(ParameterError, match=r"^poses must have shape \(T, 66\) or \(T, 22, 3\) axis-angle, got \(2, 65\)$"):
+        smplx_body_joints(np.zeros((2, 65)), rest_joints=SMPL_MALE_REST_JOINTS)
