@@ -175,3 +175,26 @@ def test_parents_may_be_any_integer_like_array(poses):
 def test_smplx_body_joints_names_its_pose_shape():
     with pytest.raises(ParameterError, match=r"^poses must have shape \(T, 66\) or \(T, 22, 3\) axis-angle, got \(2, 65\)$"):
         smplx_body_joints(np.zeros((2, 65)), rest_joints=SMPL_MALE_REST_JOINTS)
+
+
+def test_float32_inputs_are_posed_in_float64(poses, rng):
+    rotations32 = poses.astype(np.float32)
+    rest32 = SMPL_MALE_REST_JOINTS.astype(np.float32)
+    expected = reference_fk(rotations32.astype(np.float64), rest32.astype(np.float64), SMPL_PARENTS_24)
+    out = forward_kinematics(rotations32, rest_joints=rest32, parents=SMPL_PARENTS_24)
+    assert out.dtype == np.float64
+    np.testing.assert_allclose(out, expected, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("options", "message"),
+    [
+        ({"rotations": np.full((2, 24, 3), np.nan)}, r"^rotations contains NaN"),
+        ({"translation": np.full((2, 3), np.inf)}, r"^translation contains NaN"),
+    ],
+)
+def test_non_finite_inputs_are_named(options, message):
+    arguments = {"rotations": np.zeros((2, 24, 3)), **ARGS, **options}
+    rotations = arguments.pop("rotations")
+    with pytest.raises(ParameterError, match=message):
+        forward_kinematics(rotations, **arguments)
