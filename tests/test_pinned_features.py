@@ -183,7 +183,9 @@ def walking(humanml3d_dir):
     [
         (lambda j: j * 100.0, r"centimetres"),
         (lambda j: j * 0.1, r"joint order"),
-        (lambda j: j[..., [0, 2, 1]], r"z-up.*expected y-up: convert with joints\[\.\.\., \[0, 2, 1\]\] \* \[1, 1, -1\] \(or pass "),
+        (lambda j: j[..., [0, 2, 1]],
+         r"z-up.*in most frames\); expected y-up: convert with joints\[\.\.\., \[0, 2, 1\]\] \* \[1, 1, -1\] "
+         r"\(or pass check_up_axis=False for a clip"),
         (lambda j: j[:, :21], r"\b22\b"),
         (lambda j: j[:1], r"\b2\b"),
     ],
