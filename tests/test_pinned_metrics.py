@@ -369,7 +369,9 @@ def test_diversity_with_a_single_sampled_pair():
 def test_frechet_distance_of_float32_inputs_is_computed_in_float64():
     from motionkit.metrics import frechet_distance
 
-    mu1, mu2 = np.array([0.1, 0.7], dtype=np.float32), np.array([0.3, -0.2], dtype=np.float32)
+    mu1, mu2 = np.array([0.1234567, 0.7654321], dtype=np.float32), np.array([-0.3333333, 0.9876543], dtype=np.float32)
+    # (Their squared difference is not exact in float32.)
+    assert float((mu1 - mu2) @ (mu1 - mu2)) != float(np.sum((mu1.astype(float) - mu2.astype(float)) ** 2))
     s1, s2 = np.diag([0.3, 1.7]).astype(np.float32), np.diag([2.2, 0.05]).astype(np.float32)
     m1, m2, d1, d2 = (a.astype(np.float64) for a in (mu1, mu2, np.diag(s1), np.diag(s2)))
     expected = np.sum((m1 - m2) ** 2) + np.sum((np.sqrt(d1) - np.sqrt(d2)) ** 2)
