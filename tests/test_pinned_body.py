@@ -198,3 +198,20 @@ def test_non_finite_inputs_are_named(options, message):
     rotations = arguments.pop("rotations")
     with pytest.raises(ParameterError, match=message):
         forward_kinematics(rotations, **arguments)
+
+
+def test_float32_rotation_matrices_are_posed_in_float64(poses):
+    matrices32 = Rotation.from_rotvec(poses.reshape(-1, 3)).as_matrix().reshape(3, 24, 3, 3).astype(np.float32)
+    # The reference FK of the same float32 matrices, in float64.
+    rotvecs = Rotation.from_matrix(matrices32.astype(np.float64).reshape(-1, 3, 3)).as_rotvec().reshape(3, 24, 3)
+    expected = reference_fk(rotvecs, SMPL_MALE_REST_JOINTS, SMPL_PARENTS_24)
+    out = forward_kinematics(matrices32, **ARGS)
+    np.testing.assert_allclose(out, expected, rtol=0, atol=1e-6)
+    # float32 arithmetic would leave errors of ~1e-7 m; float64 keeps the float32 matrices' own error only.
+    exact = forward_kinematics(matrices32.astype(np.float64), **ARGS)
+    np.testing.assert_allclose(out, exact, rtol=0, atol=1e-14)
+
+
+def test_parent_of_joint_1_must_be_the_root():
+    with pytest.raises(ParameterError, match=r"^parents must have parents\[0\] == -1 and every other parent listed before its child, got \[-1, -1, 0\]$"):
+        forward_kinematics(np.zeros((1, 3, 3)), rest_joints=np.zeros((3, 3)), parents=[-1, -1, 0])

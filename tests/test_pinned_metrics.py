@@ -399,3 +399,25 @@ def test_normalize_by_single_rows_names_and_blown_up_columns():
         normalize_by(np.zeros(3), np.zeros((2, 3)))
     with pytest.raises(ParameterError, match=r"^pred\b"):
         normalize_by(np.zeros((2, 3)), np.zeros(3))
+
+
+def test_distance_matrix_of_float32_embeddings_is_float64(rng):
+    from scipy.spatial.distance import cdist
+
+    from motionkit.metrics.t2m import euclidean_distance_matrix
+
+    a = rng.normal(size=(5, 8)).astype(np.float32)
+    b = rng.normal(loc=3.0, size=(4, 8)).astype(np.float32)
+    expected = cdist(a.astype(np.float64), b.astype(np.float64))
+    np.testing.assert_allclose(euclidean_distance_matrix(a, b), expected, rtol=1e-12)
+    np.testing.assert_allclose(euclidean_distance_matrix(a, b.astype(np.float64)), expected, rtol=1e-12)
+    np.testing.assert_allclose(euclidean_distance_matrix(a.astype(np.float64), b), expected, rtol=1e-12)
+    with pytest.raises(ParameterError, match=r"got \(8,\) and \(4, 8\)"):
+        euclidean_distance_matrix(a[0], b)
+
+
+def test_r_precision_names_top_k():
+    from motionkit.metrics.t2m import r_precision
+
+    with pytest.raises(ParameterError, match=r"^top_k must be a positive integer, got 0$"):
+        r_precision(np.zeros((4, 2)), np.zeros((4, 2)), batch_size=4, top_k=0)
