@@ -421,3 +421,22 @@ def test_r_precision_names_top_k():
 
     with pytest.raises(ParameterError, match=r"^top_k must be a positive integer, got 0$"):
         r_precision(np.zeros((4, 2)), np.zeros((4, 2)), batch_size=4, top_k=0)
+
+
+def test_multimodality_of_one_text_and_replication_edge_cases():
+    from motionkit.metrics.t2m import multimodality, replicate, replication_statistics
+
+    # One text, three generations on a 3-4-5 triangle: the mean over all 3 x 3
+    # ordered pairs (diagonal included, as the reference) is 2 (3 + 4 + 5) / 9.
+    emb = np.array([[[0.0, 0.0], [3.0, 0.0], [0.0, 4.0]]])
+    assert multimodality(emb) == pytest.approx(2 * 12 / 9, rel=1e-12)
+    # One replication: its value, with a zero interval.
+    assert replication_statistics([2.5]) == (2.5, 0.0)
+    # float32 values are summarised in float64.
+    values = np.array([0.1, 0.2, 0.7], dtype=np.float32)
+    mean, ci = replication_statistics(values)
+    exact = values.astype(np.float64)
+    assert mean == pytest.approx(exact.mean(), rel=1e-15, abs=0)
+    assert ci == pytest.approx(1.96 * exact.std() / np.sqrt(3), rel=1e-15, abs=0)
+    # The default generator is default_rng(0).
+    assert replicate(lambda g: g.random(), n=1)[0] == np.random.default_rng(0).random()
