@@ -172,3 +172,68 @@ def test_timestep_embedding_closed_form():
     torch.testing.assert_close(odd[:, 6], torch.zeros(2))
     # max_period sets the slowest frequency: 100 ** (-2 / 3) for dim 6.
     torch.testing.assert_close(timestep_embedding(t, 6, max_period=100.0)[1, 2], torch.cos(torch.tensor(3.0 * 100.0 ** (-2 / 3))))
+
+
+# --- the MCM model --------------------------------------------------------------------------------
+
+TEXT_DIM = 16
+
+
+def _model(**changes):
+    from mcm import MCM, MCMConfig
+
+    config = dict(
+        name="pinned", max_frames=12, latent_dim=16, ff_size=32, num_layers=2, num_heads=2,
+        text_encoder="hashing", text_latent_dim=8, text_ff_size=16, text_num_layers=1, text_num_heads=2,
+        hashing_dim=TEXT_DIM, feat_bias=1.0,
+    )
+    config.update(changes)
+    model = MCM(MCMConfig(**config), text_dim=TEXT_DIM, audio_dim=4)
+    return _randomise(model, 9)
+
+
+def _tokens(lengths, seed=0):
+    from mcm.text import TextTokens
+
+    generator = torch.Generator().manual_seed(seed)
+    longest = max(lengths)
+    features = torch.randn(len(lengths), longest, TEXT_DIM, generator=generator)
+    mask = torch.tensor([[i < n for i in range(longest)] for n in lengths])
+    return TextTokens(features, mask)
+
+
+def test_pooled_text_is_the_projected_mean_of_valid_tokens():
+    model = _model()
+    with torch.no_grad():
+        memory = model.encode_text(_tokens([1, 3]))
+        weights = memory.mask.to(memory.tokens.dtype)[:, :, None]
+        mean = (memory.tokens * weights).sum(1) / weights.sum(1)
+        torch.testing.assert_close(memory.pooled, model.text_proj(mean), rtol=1e-5, atol=1e-6)
+
+
+def test_dropped_captions_become_the_null_caption_even_with_one_token():
+    model = _model()
+    with torch.no_grad():
+        one_token = model.encode_text(_tokens([1, 1]), keep=torch.tensor([True, False]))
+        other = model.encode_text(_tokens([1, 1], seed=1), keep=torch.tensor([False, False]))
+    # The dropped row does not depend on its caption.
+    torch.testing.assert_close(one_token.pooled[1], other.pooled[0])
+    torch.testing.assert_close(other.pooled[0], other.pooled[1])
+    assert bool(one_token.mask[1, 0])
+
+
+def test_forward_accepts_max_frames_and_integer_masks():
+    model = _model()
+    generator = torch.Generator().manual_seed(3)
+    x_t = torch.randn(2, 12, 263, generator=generator)
+    t = torch.tensor([3, 700])
+    with torch.no_grad():
+        text = model.encode_text(_tokens([2, 3]))
+        valid = torch.tensor([[True] * 12, [True] * 7 + [False] * 5])
+        as_bool = model(x_t, t, text, valid=valid)
+        as_int = model(x_t, t, text, valid=valid.to(torch.int64))
+        all_valid = model(x_t, t, text)
+        explicit = model(x_t, t, text, valid=torch.ones(2, 12, dtype=torch.bool))
+    torch.testing.assert_close(as_int, as_bool)
+    torch.testing.assert_close(all_valid, explicit)
+    assert as_bool.shape == (2, 12, 263)
