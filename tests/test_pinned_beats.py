@@ -39,7 +39,7 @@ def test_aist_music_tempo_from_ids_names_and_paths(name, bpm):
 @pytest.mark.parametrize(
     ("name", "message"),
     [
-        ("gBR_sBM_cAll_d04", r"cannot find an AIST\+\+ music id.*'gBR_sBM_cAll_d04'.*5th underscore field"),
+        ("gBR_sBM_cAll_d04", r"cannot find an AIST\+\+ music id.*'gBR_sBM_cAll_d04'.*5th underscore field is one$"),
         ("xBR5", r"cannot find an AIST\+\+ music id.*'xBR5'"),
         ("mXX3", r"unknown AIST\+\+ music genre 'mXX' in 'mXX3'"),
     ],
@@ -150,6 +150,13 @@ def test_music_beats_of_a_click_track_sit_on_the_clicks(variant, sr, fps):
 def test_music_beats_bad_input(audio, options, message):
     with pytest.raises(ParameterError, match=message):
         music_beats(audio, **options)
+
+
+@pytest.mark.slow
+def test_fact_music_beats_default_to_a_120_bpm_prior():
+    audio = _click_track(512 * 60)
+    np.testing.assert_array_equal(music_beats(audio, sr=512 * 60, variant="fact"),
+                                  music_beats(audio, sr=512 * 60, variant="fact", start_bpm=120.0))
 
 
 def test_music_beats_accepts_the_shortest_audio():
