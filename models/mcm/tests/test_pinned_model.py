@@ -237,3 +237,76 @@ def test_forward_accepts_max_frames_and_integer_masks():
     torch.testing.assert_close(as_int, as_bool)
     torch.testing.assert_close(all_valid, explicit)
     assert as_bool.shape == (2, 12, 263)
+
+
+def test_forward_composes_text_time_audio_and_both_branches():
+    # Reference composition of the MCM forward pass (ControlNet wiring), using the
+    # model's own sub-layers (each checked above) and plain tensor algebra for the rest.
+    model = _model()
+    generator = torch.Generator().manual_seed(4)
+    x_t = torch.randn(2, 10, 263, generator=generator)
+    audio = torch.randn(2, 10, 4, generator=generator)
+    t = torch.tensor([17, 640])
+    valid = torch.tensor([[True] * 10, [True] * 6 + [False] * 4])
+    keep = torch.tensor([True, False])
+    with torch.no_grad():
+        text = model.encode_text(_tokens([2, 3]))
+        out = model(x_t, t, text, valid=valid, audio=audio, audio_keep=keep)
+        te = model.time_embed
+        emb = _lin(F.silu(_lin(timestep_embedding(t, 16), te[0])), te[2]) + text.pooled
+        h = _lin(x_t, model.joint_embed) + model.sequence_embedding[:10][None]
+        enc = model.control_encoder.sound_proj
+        mask = valid[:, :, None].float()
+        h_control = h + _lin(F.silu(_lin(audio * mask, enc[0])), enc[2])
+        gate = mask * keep.float()[:, None, None]
+        for layer_c, bridge, layer in zip(model.control_branch, model.zero_proj_layers, model.main_branch):
+            h_control = layer_c(h_control, emb, valid, text.tokens, text.mask)
+            h = layer(h + _lin(h_control, bridge) * gate, emb, valid, text.tokens, text.mask)
+        expected = _lin(h, model.out)
+    torch.testing.assert_close(out, expected, rtol=1e-4, atol=1e-4)
+
+
+def test_model_honours_its_config():
+    model = _model(chan_first=False, channel_attention="paper_softmax")
+    assert model.time_embed_dim == 4 * 16
+    assert all(layer.chan_first is False for layer in model.main_branch)
+    assert all(layer.cwa_block.variant == "paper_softmax" for layer in model.main_branch)
+    text_layer = model.textTransEncoder.layers[0]
+    assert text_layer.linear1.out_features == 16 and text_layer.activation is F.gelu
+    assert model.textTransEncoder.enable_nested_tensor is False
+
+
+def test_control_parameters_and_freezing():
+    model = _model()
+    control = [p for m in (model.control_encoder, model.control_branch, model.zero_proj_layers) for p in m.parameters()]
+    assert {id(p) for p in model.control_parameters()} == {id(p) for p in control}
+    model.freeze_main()
+    trainable = {id(p) for p in model.parameters() if p.requires_grad}
+    assert trainable == {id(p) for p in control}
+    from mcm import MCM, MCMConfig
+
+    plain = MCM(MCMConfig(name="plain", max_frames=12, latent_dim=16, ff_size=32, num_layers=1, num_heads=2,
+                          text_encoder="hashing", text_latent_dim=8, text_ff_size=16, text_num_layers=1,
+                          text_num_heads=2, hashing_dim=TEXT_DIM), text_dim=TEXT_DIM)
+    for method in (plain.freeze_main, plain.init_control_from_main):
+        with pytest.raises(RuntimeError, match=r"^this model has no control branch \(built with audio_dim=None\)$"):
+            method()
+    assert plain.control_parameters() == []
+    with torch.no_grad(), pytest.raises(ValueError, match=r"^audio was given but this model has no control branch$"):
+        plain(torch.zeros(1, 4, 263), torch.tensor([3]), plain.encode_text(_tokens([2])), audio=torch.zeros(1, 4, 4))
+
+
+def test_model_input_messages():
+    model = _model()
+    x_t = torch.zeros(2, 10, 263)
+    t = torch.tensor([1, 2])
+    with torch.no_grad():
+        text = model.encode_text(_tokens([2, 3]))
+        with pytest.raises(ValueError, match=r"^text features must have width 16, got 15$"):
+            model.encode_text(type(_tokens([1]))(torch.zeros(1, 2, 15), torch.ones(1, 2, dtype=torch.bool)))
+        with pytest.raises(ValueError, match=r"^every item needs at least one valid frame$"):
+            model(x_t, t, text, valid=torch.tensor([[True] * 10, [False] * 10]))
+        with pytest.raises(ValueError, match=r"^audio must have shape \(2, 10, 4\), got \(2, 10, 5\)$"):
+            model(x_t, t, text, audio=torch.zeros(2, 10, 5))
+        with pytest.raises(ValueError, match=r"^audio must have shape \(2, 10, 4\), got \(2, 9, 4\)$"):
+            model(x_t, t, text, audio=torch.zeros(2, 9, 4))
