@@ -440,3 +440,11 @@ def test_multimodality_of_one_text_and_replication_edge_cases():
     assert ci == pytest.approx(1.96 * exact.std() / np.sqrt(3), rel=1e-15, abs=0)
     # The default generator is default_rng(0).
     assert replicate(lambda g: g.random(), n=1)[0] == np.random.default_rng(0).random()
+
+
+def test_embeddings_may_be_integer_and_one_dimensional():
+    from motionkit.metrics.t2m import matching_score, multimodality
+
+    assert matching_score(np.array([[1], [4]]), np.array([[3], [0]])) == pytest.approx(3.0)  # (2 + 4) / 2
+    with pytest.raises(ParameterError, match=r"^emb has no embedding dimensions \(shape \(2, 3, 0\)\)$"):
+        multimodality(np.zeros((2, 3, 0)))
