@@ -215,3 +215,79 @@ def test_float32_rotation_matrices_are_posed_in_float64(poses):
 def test_parent_of_joint_1_must_be_the_root():
     with pytest.raises(ParameterError, match=r"^parents must have parents\[0\] == -1 and every other parent listed before its child, got \[-1, -1, 0\]$"):
         forward_kinematics(np.zeros((1, 3, 3)), rest_joints=np.zeros((3, 3)), parents=[-1, -1, 0])
+
+
+# --- restricted unpickler: sparse matrices and Python-2 strings -----------------------------------
+
+@pytest.mark.parametrize("fmt", ["csr", "csc", "coo"])
+@pytest.mark.parametrize("protocol", [2, 5])
+def test_pickled_scipy_sparse_matrices_become_their_dense_arrays(fmt, protocol, rng):
+    import pickle
+
+    import scipy.sparse
+
+    from motionkit.body.safe_pickle import safe_load_pickle, to_array
+
+    dense = np.where(rng.random((5, 7)) < 0.3, rng.normal(size=(5, 7)), 0.0)
+    dense[0, 0] = 2.0  # at least one entry
+    matrix = scipy.sparse.coo_matrix(dense).asformat(fmt)
+    loaded = to_array(safe_load_pickle(pickle.dumps(matrix, protocol=protocol)))
+    np.testing.assert_array_equal(loaded, dense)
+    assert loaded.dtype == np.float64
+
+
+def test_duplicate_coo_entries_are_summed():
+    import pickle
+
+    import scipy.sparse
+
+    from motionkit.body.safe_pickle import safe_load_pickle, to_array
+
+    matrix = scipy.sparse.coo_matrix(([1.0, 2.0, 4.0], ([0, 0, 1], [2, 2, 0])), shape=(2, 3))
+    np.testing.assert_array_equal(to_array(safe_load_pickle(pickle.dumps(matrix))), [[0, 0, 3.0], [4.0, 0, 0]])
+
+
+def test_python2_byte_strings_are_read_as_latin1():
+    from motionkit.body.safe_pickle import safe_load_pickle
+
+    # Protocol 2, SHORT_BINSTRING of the bytes e9 e8 e0 (what Python 2 wrote for a str).
+    assert safe_load_pickle(b"\x80\x02U\x03\xe9\xe8\xe0q\x00.") == "\u00e9\u00e8\u00e0"
+
+
+@pytest.fixture
+def fake_chumpy(monkeypatch):
+    """A stand-in ``chumpy.ch.Ch`` class, importable only while pickling."""
+    import sys
+    import types
+
+    module = types.ModuleType("chumpy.ch")
+
+    class Ch:
+        def __init__(self, state):
+            self._state = state
+
+        def __getstate__(self):
+            return self._state
+
+        def __setstate__(self, state):
+            self._state = state
+
+    Ch.__module__, Ch.__qualname__ = "chumpy.ch", "Ch"
+    module.Ch = Ch
+    monkeypatch.setitem(sys.modules, "chumpy", types.ModuleType("chumpy"))
+    monkeypatch.setitem(sys.modules, "chumpy.ch", module)
+    return Ch
+
+
+def test_chumpy_values_are_recovered_from_x_or_a(fake_chumpy):
+    import pickle
+
+    from motionkit.body.safe_pickle import safe_load_pickle, to_array
+
+    values = np.arange(6.0).reshape(2, 3)
+    for state in ({"x": values}, {"x": fake_chumpy({}), "a": values}, ({"x": values}, {"slot": 1})):
+        blob = pickle.dumps(fake_chumpy(state), protocol=2)
+        np.testing.assert_array_equal(to_array(safe_load_pickle(blob)), values)
+    blob = pickle.dumps(fake_chumpy({"y": values}), protocol=2)
+    with pytest.raises(TypeError, match=r"cannot recover an array from .*state keys \['y'\]"):
+        to_array(safe_load_pickle(blob))
