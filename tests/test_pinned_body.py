@@ -251,7 +251,11 @@ def test_python2_byte_strings_are_read_as_latin1():
     from motionkit.body.safe_pickle import safe_load_pickle
 
     # Protocol 2, SHORT_BINSTRING of the bytes e9 e8 e0 (what Python 2 wrote for a str).
-    assert safe_load_pickle(b"\x80\x02U\x03\xe9\xe8\xe0q\x00.") == "\u00e9\u00e8\u00e0"
+    import io
+
+    blob = b"\x80\x02U\x03\xe9\xe8\xe0q\x00."
+    assert safe_load_pickle(blob) == "\u00e9\u00e8\u00e0"
+    assert safe_load_pickle(io.BytesIO(blob)) == "\u00e9\u00e8\u00e0"
 
 
 @pytest.fixture
@@ -291,3 +295,51 @@ def test_chumpy_values_are_recovered_from_x_or_a(fake_chumpy):
     blob = pickle.dumps(fake_chumpy({"y": values}), protocol=2)
     with pytest.raises(TypeError, match=r"cannot recover an array from .*state keys \['y'\]"):
         to_array(safe_load_pickle(blob))
+
+
+@pytest.fixture
+def fake_old_scipy(monkeypatch):
+    """Stand-ins for sparse classes of old scipy, whose pickled state uses other keys."""
+    import sys
+    import types
+
+    module = types.ModuleType("scipy.sparse.old_layout")
+
+    def make(name):
+        class Matrix:
+            def __init__(self, state):
+                self._state = state
+
+            def __getstate__(self):
+                return self._state
+
+            def __setstate__(self, state):
+                self._state = state
+
+        Matrix.__module__, Matrix.__qualname__, Matrix.__name__ = module.__name__, name, name
+        setattr(module, name, Matrix)
+        return Matrix
+
+    classes = {name: make(name) for name in ("csr_matrix", "coo_matrix", "bare")}
+    monkeypatch.setitem(sys.modules, module.__name__, module)
+    return classes
+
+
+def test_old_scipy_sparse_states(fake_old_scipy):
+    import pickle
+
+    from motionkit.body.safe_pickle import safe_load_pickle, to_array
+
+    expected = np.array([[0.0, 2.0, 0.0], [5.0, 0.0, 1.0]])
+    # "shape" instead of "_shape", no "format" key: the class name says csr.
+    csr = fake_old_scipy["csr_matrix"]({"shape": (2, 3), "data": [2.0, 5.0, 1.0], "indices": [1, 0, 2], "indptr": [0, 1, 3]})
+    # "row" / "col" instead of "coords".
+    coo = fake_old_scipy["coo_matrix"]({"shape": (2, 3), "data": [2.0, 5.0, 1.0], "row": [0, 1, 1], "col": [1, 0, 2]})
+    for matrix in (csr, coo):
+        np.testing.assert_array_equal(to_array(safe_load_pickle(pickle.dumps(matrix, protocol=2))), expected)
+    flat = fake_old_scipy["csr_matrix"]({"shape": (6,), "data": [], "indices": [], "indptr": [0]})
+    with pytest.raises(TypeError, match=r"^sparse matrix without a 2-d shape \(state keys \['data', 'indices', 'indptr', 'shape'\]\)$"):
+        to_array(safe_load_pickle(pickle.dumps(flat, protocol=2)))
+    # A state that is not a dict counts as an empty one.
+    with pytest.raises(TypeError, match=r"^sparse matrix without a 2-d shape \(state keys \[\]\)$"):
+        to_array(safe_load_pickle(pickle.dumps(fake_old_scipy["bare"]([1, 2, 3]), protocol=2)))
