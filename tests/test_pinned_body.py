@@ -343,3 +343,89 @@ def test_old_scipy_sparse_states(fake_old_scipy):
     # A state that is not a dict counts as an empty one.
     with pytest.raises(TypeError, match=r"^sparse matrix without a 2-d shape \(state keys \[\]\)$"):
         to_array(safe_load_pickle(pickle.dumps(fake_old_scipy["bare"]([1, 2, 3]), protocol=2)))
+
+
+# --- body model files: metadata, SMPL-H shape space, messages --------------------------------------
+
+def _write_npz(path, arrays):
+    np.savez(path, **arrays)
+    return path
+
+
+def test_model_metadata_and_smplh_shape_space(tmp_path, rng):
+    import hashlib
+
+    from motionkit.body import load_body_model
+
+    # 52 joints make an SMPL-H model, whose shape space is cut to its 16 betas.
+    model = _model_arrays(rng, n_betas=20)
+    parents = np.array(list(SMPL_PARENTS_24[:22]) + [20] * 15 + [21] * 15)
+    model["J_regressor"] = rng.dirichlet(np.ones(60), size=52)
+    model["kintree_table"] = np.stack([np.where(parents < 0, 4294967295, parents), np.arange(52)]).astype(np.int64)
+    path = _write_npz(tmp_path / "SMPLH_NEUTRAL.npz", model)
+    body = load_body_model(path)
+    assert body.model_type == "smplh" and body.num_shape_coeffs == 16 and body.num_joints == 52
+    assert body.path == str(path) and body.num_vertices == 60
+    assert body.sha256 == hashlib.sha256(path.read_bytes()).hexdigest()
+    np.testing.assert_array_equal(body.parents, parents)
+    betas = rng.normal(size=16)
+    expected = model["J_regressor"] @ (model["v_template"] + model["shapedirs"][:, :, :16] @ betas)
+    np.testing.assert_allclose(body.rest_joints(betas), expected, atol=1e-12)
+    # An unknown joint count is named by it.
+    odd = _model_arrays(rng)
+    odd["J_regressor"] = rng.dirichlet(np.ones(60), size=23)
+    odd["kintree_table"] = odd["kintree_table"][:, :23]
+    assert load_body_model(_write_npz(tmp_path / "odd.npz", odd)).model_type == "23-joint"
+
+
+def test_float32_model_files_are_used_in_float64(tmp_path, rng):
+    from motionkit.body import load_body_model
+
+    model = {k: (v.astype(np.float32) if v.dtype == np.float64 else v) for k, v in _model_arrays(rng).items()}
+    body = load_body_model(_write_npz(tmp_path / "SMPL_NEUTRAL.npz", model))
+    betas = rng.normal(size=10)
+    f64 = {k: v.astype(np.float64) for k, v in model.items()}
+    expected = f64["J_regressor"] @ (f64["v_template"] + f64["shapedirs"] @ betas)
+    np.testing.assert_allclose(body.rest_joints(betas), expected, rtol=0, atol=1e-13)
+
+
+def test_model_file_messages(tmp_path, rng):
+    import pickle
+
+    from motionkit import MotionkitError
+    from motionkit.body import load_body_model
+
+    model = _model_arrays(rng)
+    incomplete = {k: v for k, v in model.items() if k not in ("J_regressor", "kintree_table")}
+    path = _write_npz(tmp_path / "a.npz", incomplete)
+    with pytest.raises(MotionkitError, match=rf"^body model {path} lacks J_regressor, kintree_table$"):
+        load_body_model(path)
+    listed = tmp_path / "b.pkl"
+    listed.write_bytes(pickle.dumps([1, 2]))
+    with pytest.raises(MotionkitError, match=rf"^{listed}: expected a dict of model arrays, got list$"):
+        load_body_model(listed)
+    for key, bad in (("v_template", np.zeros((59, 3))), ("shapedirs", np.zeros((59, 3, 10)))):
+        broken = _write_npz(tmp_path / f"c_{key}.npz", {**model, key: bad})
+        with pytest.raises(MotionkitError, match=rf"^body model {broken}: v_template \(\d+, 3\) and shapedirs \(\d+, 3, 10\) disagree$"):
+            load_body_model(broken)
+    for bad in (np.zeros((24, 59)), np.zeros(60)):
+        broken = _write_npz(tmp_path / f"d{bad.ndim}.npz", {**model, "J_regressor": bad})
+        with pytest.raises(MotionkitError, match=rf"^body model {broken}: J_regressor has shape {re_shape(bad.shape)}, expected \(J, 60\)$"):
+            load_body_model(broken)
+
+
+def re_shape(shape) -> str:
+    import re
+
+    return re.escape(str(shape))
+
+
+def test_a_single_shape_direction_may_be_stored_without_its_axis(tmp_path, rng):
+    from motionkit.body import load_body_model
+
+    model = _model_arrays(rng)
+    model["shapedirs"] = model["shapedirs"][:, :, 0]  # (V, 3)
+    body = load_body_model(_write_npz(tmp_path / "one.npz", model))
+    assert body.num_shape_coeffs == 1
+    expected = model["J_regressor"] @ (model["v_template"] + model["shapedirs"] * 0.7)
+    np.testing.assert_allclose(body.rest_joints([0.7]), expected, atol=1e-12)
