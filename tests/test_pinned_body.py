@@ -429,3 +429,18 @@ def test_a_single_shape_direction_may_be_stored_without_its_axis(tmp_path, rng):
     assert body.num_shape_coeffs == 1
     expected = model["J_regressor"] @ (model["v_template"] + model["shapedirs"] * 0.7)
     np.testing.assert_allclose(body.rest_joints([0.7]), expected, atol=1e-12)
+
+
+def test_unreadable_model_arrays_are_reported_with_the_path(tmp_path, rng, fake_chumpy):
+    import pickle
+
+    from motionkit import MotionkitError
+    from motionkit.body import load_body_model
+
+    model = _model_arrays(rng)
+    path = tmp_path / "SMPL_E.pkl"
+    path.write_bytes(pickle.dumps({**model, "v_template": fake_chumpy({"y": 1.0})}, protocol=2))
+    with pytest.raises(MotionkitError, match=rf"^body model {path}: cannot recover an array from "):
+        load_body_model(path)
+    body = load_body_model(_write_npz(tmp_path / "f.npz", model))
+    assert body.parents.dtype == np.int64
