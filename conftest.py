@@ -20,5 +20,10 @@ def _one_torch_thread():
         return
     previous = torch.get_num_threads()
     torch.set_num_threads(1)
+    try:
+        # Only allowed before the first inter-op parallel call of the process.
+        torch.set_num_interop_threads(1)
+    except RuntimeError:
+        pass
     yield
     torch.set_num_threads(previous)
