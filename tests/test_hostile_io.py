@@ -164,3 +164,18 @@ def test_npz_members_round_trip_and_duplicates_are_refused(tmp_path, rng):
     (tmp_path / "not.npz").write_bytes(b"PK\x03\x04 garbage")
     with pytest.raises(InputFileError, match=r"not\.npz: not a valid \.npz archive"):
         load_npz(tmp_path / "not.npz")
+
+
+def test_body_model_with_string_arrays_is_a_named_error(tmp_path):
+    import pickle
+
+    from motionkit import MotionkitError
+    from motionkit.body import load_body_model
+
+    # An .npz refuses string members at its header; a .pkl can hold plain lists of strings.
+    model = {"v_template": [["a", "b", "c"]], "shapedirs": np.zeros((1, 3, 10)),
+             "J_regressor": np.zeros((24, 1)), "kintree_table": np.zeros((2, 24), dtype=np.int64)}
+    path = tmp_path / "strings.pkl"
+    path.write_bytes(pickle.dumps(model, protocol=2))
+    with pytest.raises(MotionkitError, match=r"strings\.pkl: non-numeric model arrays"):
+        load_body_model(path)

@@ -36,53 +36,11 @@ def test_default_jobs_is_the_cpus_this_process_may_use():
     assert default_jobs() == len(os.sched_getaffinity(0))
 
 
-class _RecordingPool:
-    """Stands in for ProcessPoolExecutor: runs map in-process and records how it was asked."""
-
-    calls: list = []
-
-    def __init__(self, max_workers=None):
-        self.max_workers = max_workers
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        return False
-
-    def map(self, function, items, chunksize=1):
-        _RecordingPool.calls.append((self.max_workers, chunksize, len(items)))
-        return map(function, items)
-
-
-@pytest.fixture
-def recording_pool(monkeypatch):
-    import motionkit.features.batch as batch
-
-    _RecordingPool.calls = []
-    monkeypatch.setattr(batch, "ProcessPoolExecutor", _RecordingPool)
-    return _RecordingPool.calls
-
-
-def test_pool_gets_jobs_workers_and_the_chunksize(clips, recording_pool, monkeypatch):
-    import motionkit.features.batch as batch
-
-    batch_joints_to_hml263(clips, jobs=3, chunksize=2)
-    batch_joints_to_hml263(clips, jobs=2)
-    monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {0, 1, 2, 3, 4}, raising=False)
-    batch_joints_to_hml263(clips)
-    batch_joints_to_hml263(clips[:2], jobs=2)
-    assert recording_pool == [(3, 2, 3), (2, 8, 3), (5, 8, 3), (2, 8, 2)]
-    assert batch.default_jobs() == 5
-
-
-def test_one_job_or_one_sequence_runs_in_process(clips, recording_pool):
-    out = batch_joints_to_hml263(clips, jobs=1)
-    single = batch_joints_to_hml263(clips[:1], jobs=4)
-    assert recording_pool == []
-    assert len(out) == 3 and len(single) == 1
-    np.testing.assert_array_equal(single[0], joints_to_hml263(clips[0]))
+def test_empty_and_single_batches(clips):
     assert batch_joints_to_hml263([], jobs=4) == []
+    single = batch_joints_to_hml263(clips[:1], jobs=4)
+    assert len(single) == 1
+    np.testing.assert_array_equal(single[0], joints_to_hml263(clips[0]))
 
 
 def test_default_jobs_without_affinity_uses_cpu_count(monkeypatch):

@@ -26,7 +26,7 @@ def _one_joint_walk(steps) -> np.ndarray:
     [
         ("mBR0", 80.0),
         ("gBR_sBM_cAll_d04_mBR3_ch01", 110.0),
-        ("gHO_sBM_cAll_d19_mHO2", 120.0),  # exactly five fields
+        ("mHO2", 120.0),  # House: 110 + 5 d
         ("/data/aist/music/mJB5.wav", 130.0),
         ("some/dir/mHO4.16k.wav", 130.0),
         ("gWA_sFM_cAll_d25_mWA1_ch04.pkl", 90.0),
@@ -39,9 +39,12 @@ def test_aist_music_tempo_from_ids_names_and_paths(name, bpm):
 @pytest.mark.parametrize(
     ("name", "message"),
     [
-        ("gBR_sBM_cAll_d04", r"cannot find an AIST\+\+ music id.*'gBR_sBM_cAll_d04'.*5th underscore field is one$"),
+        ("gBR_sBM_cAll_d04", r"cannot find an AIST\+\+ music id.*'gBR_sBM_cAll_d04'.*like gBR_sBM_cAll_d04_mBR0_ch01$"),
+        # Five fields are not an AIST++ sequence name (one strict naming rule, motionkit.aist_names).
+        ("gHO_sBM_cAll_d19_mHO2", r"cannot find an AIST\+\+ music id.*'gHO_sBM_cAll_d19_mHO2'"),
         ("xBR5", r"cannot find an AIST\+\+ music id.*'xBR5'"),
-        ("mXX3", r"unknown AIST\+\+ music genre 'mXX' in 'mXX3'"),
+        ("mXX3", r"cannot find an AIST\+\+ music id \(mBR0 \.\. mJB5, digits 0-5\) in 'mXX3'"),
+        ("mBR9", r"cannot find an AIST\+\+ music id.*'mBR9'"),  # no ninth piece: no tempo
     ],
 )
 def test_aist_music_tempo_refuses_unknown_names(name, message):
@@ -144,7 +147,7 @@ def test_music_beats_of_a_click_track_sit_on_the_clicks(variant, sr, fps):
         (np.zeros(100), {"sr": 30720}, r"at least 512 samples, got shape \(100,\)"),
         (np.zeros((600, 2)), {"sr": 30720}, r"mono signal.*\(600, 2\)"),
         (np.array(["a"] * 600), {"sr": 30720}, r"mono signal"),
-        (np.full(1024, np.nan), {"sr": 30720}, r"^audio contains NaN or inf samples$"),
+        (np.full(1024, np.nan), {"sr": 30720}, r"^audio contains NaN or inf samples \(or samples beyond the float32 range\)$"),
     ],
 )
 def test_music_beats_bad_input(audio, options, message):

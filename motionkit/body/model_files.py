@@ -165,8 +165,8 @@ def load_body_model(path) -> BodyModel:
         shapedirs = to_array(raw["shapedirs"]).astype(np.float64)
         j_regressor = to_array(raw["J_regressor"]).astype(np.float64)
         kintree = to_array(raw["kintree_table"]).astype(np.int64)
-    except TypeError as error:
-        raise MotionkitError(f"body model {path}: {error}") from error
+    except (TypeError, ValueError) as error:  # e.g. strings where numbers belong
+        raise MotionkitError(f"body model {path}: non-numeric model arrays ({error})") from error
     num_vertices = v_template.shape[0]
     if v_template.shape != (num_vertices, 3) or shapedirs.shape[:2] != (num_vertices, 3):
         raise MotionkitError(

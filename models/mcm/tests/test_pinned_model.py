@@ -289,7 +289,7 @@ def test_control_parameters_and_freezing():
                           text_encoder="hashing", text_latent_dim=8, text_ff_size=16, text_num_layers=1,
                           text_num_heads=2, hashing_dim=TEXT_DIM), text_dim=TEXT_DIM)
     for method in (plain.freeze_main, plain.init_control_from_main):
-        with pytest.raises(RuntimeError, match=r"^this model has no control branch \(built with audio_dim=None\)$"):
+        with pytest.raises(RuntimeError, match=r"^this model has no control branch \(built with audio_dim=None( or single_branch)?\)$"):
             method()
     assert plain.control_parameters() == []
     with torch.no_grad(), pytest.raises(ValueError, match=r"^audio was given but this model has no control branch$"):
