@@ -122,6 +122,20 @@ def _read_npz(path: Path, keys=_REQUIRED_KEYS) -> dict:
     return arrays
 
 
+def _model_arrays(raw: dict, path) -> tuple:
+    """``v_template``, ``shapedirs``, ``J_regressor`` (float64) and ``kintree_table`` (int64) of a read model."""
+    missing = [key for key in _REQUIRED_KEYS if key not in raw]
+    if missing:
+        raise MotionkitError(f"body model {path} lacks {', '.join(missing)}")
+    try:
+        return (to_array(raw["v_template"]).astype(np.float64), to_array(raw["shapedirs"]).astype(np.float64),
+                to_array(raw["J_regressor"]).astype(np.float64), to_array(raw["kintree_table"]).astype(np.int64))
+    except TypeError as error:
+        raise MotionkitError(f"body model {path}: {error}") from error
+    except ValueError as error:  # e.g. strings where numbers belong
+        raise MotionkitError(f"body model {path}: non-numeric model arrays ({error})") from error
+
+
 def load_body_model(path) -> BodyModel:
     """Load an official SMPL / SMPL-H / SMPL-X model file without chumpy.
 
@@ -157,16 +171,7 @@ def load_body_model(path) -> BodyModel:
         raise type(error)(f"body model {path}: {error}") from None
     except Exception as error:  # corrupt zip / pickle: one clear message
         raise MotionkitError(f"cannot read body model {path}: {error}") from error
-    missing = [key for key in _REQUIRED_KEYS if key not in raw]
-    if missing:
-        raise MotionkitError(f"body model {path} lacks {', '.join(missing)}")
-    try:
-        v_template = to_array(raw["v_template"]).astype(np.float64)
-        shapedirs = to_array(raw["shapedirs"]).astype(np.float64)
-        j_regressor = to_array(raw["J_regressor"]).astype(np.float64)
-        kintree = to_array(raw["kintree_table"]).astype(np.int64)
-    except (TypeError, ValueError) as error:  # e.g. strings where numbers belong
-        raise MotionkitError(f"body model {path}: non-numeric model arrays ({error})") from error
+    v_template, shapedirs, j_regressor, kintree = _model_arrays(raw, path)
     num_vertices = v_template.shape[0]
     if v_template.shape != (num_vertices, 3) or shapedirs.shape[:2] != (num_vertices, 3):
         raise MotionkitError(

@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from ..exceptions import ParameterError
+from ..io import read_npy_header
 from ..util import valid_finite
 from .captions import Caption, read_captions
 from .normalization import N_FEATURES, _valid_stats
@@ -30,27 +31,23 @@ from ..folder_layout import AUDIO_DIR, FEATURES_DIR, HML_FPS, JOINTS_DIR, TEXTS_
 
 
 def npy_header(path: Path) -> tuple[tuple[int, ...], np.dtype]:
-    """Shape and dtype of a ``.npy`` file, reading only its header (the one header reader).
+    """Shape and dtype of a ``.npy`` file, reading only its header (:func:`motionkit.io.read_npy_header`:
+    regular files only, numeric dtypes only, claimed size checked against the file and the limits).
 
     Raises
     ------
     FileNotFoundError
         No such file.
     motionkit.ParameterError
-        Not a readable ``.npy`` file.
+        Not a readable ``.npy`` file (``motionkit.io.InputFileError`` names the file).
     """
     try:
-        with open(path, "rb") as handle:
-            version = np.lib.format.read_magic(handle)
-            if version == (1, 0):
-                shape, _, dtype = np.lib.format.read_array_header_1_0(handle)
-            else:
-                shape, _, dtype = np.lib.format.read_array_header_2_0(handle)
+        header = read_npy_header(path)
     except FileNotFoundError:
         raise
-    except (ValueError, OSError) as error:
+    except OSError as error:
         raise ParameterError(f"{path} is not a readable .npy file: {error}") from None
-    return tuple(shape), np.dtype(dtype)
+    return tuple(header.shape), header.dtype
 
 
 def npy_frames(path: Path) -> int | None:
@@ -60,9 +57,6 @@ def npy_frames(path: Path) -> int | None:
     except (OSError, ParameterError):
         return None
     return shape[0] if shape else None
-
-
-_npy_shape = npy_header
 
 
 class ConvertedFolder:
@@ -214,7 +208,7 @@ class ConvertedFolder:
         path = self.features_path(clip_id)
         if not path.is_file():
             raise ParameterError(f"features of clip {clip_id!r} not found: {path}")
-        shape, dtype = _npy_shape(path)
+        shape, dtype = npy_header(path)
         if len(shape) != 2 or shape[1] != N_FEATURES or shape[0] < 1:
             raise ParameterError(f"{path} must have shape (T, {N_FEATURES}), got {shape}")
         if not np.issubdtype(dtype, np.floating):
@@ -226,7 +220,7 @@ class ConvertedFolder:
         path = self.audio_path(clip_id)
         if not path.is_file():
             raise ParameterError(f"audio features of clip {clip_id!r} not found: {path}")
-        shape, dtype = _npy_shape(path)
+        shape, dtype = npy_header(path)
         if len(shape) != 2 or shape[0] < 1 or shape[1] < 1:
             raise ParameterError(f"{path} must have shape (T, A), one row per feature frame; got {shape}")
         if not np.issubdtype(dtype, np.floating):
