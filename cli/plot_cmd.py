@@ -11,7 +11,7 @@ from .render_cmd import output_path
 
 def save_figure(figure, path: Path) -> None:
     """Write a matplotlib figure atomically (format from the suffix)."""
-    from motionkit.viz.video import atomic_output
+    from motionkit.io import atomic_output
 
     with atomic_output(path) as tmp:
         figure.savefig(tmp, format=path.suffix.lstrip(".").lower() or "png")

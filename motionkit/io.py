@@ -28,6 +28,7 @@ Limits
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
@@ -39,12 +40,15 @@ from pathlib import Path
 
 import numpy as np
 
-from .exceptions import ParameterError
+from .exceptions import MotionkitError, ParameterError
 
 __all__ = [
     "DEFAULT_MAX_INPUT_BYTES",
     "DEFAULT_MAX_FRAMES",
     "InputFileError",
+    "OutputFileError",
+    "atomic_write",
+    "atomic_output",
     "NpyHeader",
     "CheckedNpz",
     "check_numeric_dtype",
@@ -71,6 +75,21 @@ _NUMERIC_KINDS = "biufc"
 
 class InputFileError(ParameterError):
     """An input file is not a regular file, exceeds a size limit, or is malformed (the message names it)."""
+
+
+class OutputFileError(MotionkitError, OSError):
+    """An output file cannot be written (read-only file system, no space, ...); the message names it.
+
+    An :class:`OSError` too, so callers that handle I/O errors keep working,
+    and a :class:`~motionkit.MotionkitError`, so the command line prints one line.
+    """
+
+    def __str__(self) -> str:  # the message, without OSError's "[Errno N]" prefix
+        return str(self.strerror)
+
+
+def _output_error(path, error: OSError) -> OutputFileError:
+    return OutputFileError(error.errno, f"cannot write {path}: {error.strerror or error}")
 
 
 # --------------------------------------------------------------------------- limits
@@ -454,35 +473,89 @@ def load_npz(source, *, name=None, max_bytes=None, max_frames=None) -> CheckedNp
 # --------------------------------------------------------------------------- writes
 
 
-def _atomic_write(path: Path, write) -> None:
+def atomic_write(path, write) -> None:
+    """Write ``path`` atomically: ``write(binary_handle)`` into a temporary file beside it, fsync, rename.
+
+    Raises
+    ------
+    OutputFileError
+        The folder or the file cannot be written.
+    """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    # The temporary file lives in the destination folder so that the final
-    # rename never crosses a file-system boundary (rename is atomic only then).
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        # The temporary file lives in the destination folder so that the final
+        # rename never crosses a file-system boundary (rename is atomic only then).
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    except OSError as error:
+        raise _output_error(path, error) from None
     try:
         with os.fdopen(fd, "wb") as handle:
             write(handle)
             handle.flush()
             os.fsync(handle.fileno())
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as error:
         try:
             os.unlink(tmp)
         except FileNotFoundError:
             pass
+        if isinstance(error, OSError) and not isinstance(error, MotionkitError):
+            raise _output_error(path, error) from None
         raise
+
+
+@contextlib.contextmanager
+def atomic_output(path):
+    """Yield a temporary path with ``path``'s suffix in its folder; rename it to ``path`` on success.
+
+    For writers that need a file name (ffmpeg, matplotlib).  Refuses to write
+    through a symbolic link or over something that is not a regular file.
+
+    Raises
+    ------
+    OutputFileError
+        The folder or the file cannot be written.
+    """
+    path = Path(path)
+    if path.is_symlink():
+        raise ParameterError(f"{path} is a symbolic link; refusing to write through it")
+    if path.exists() and not path.is_file():
+        raise ParameterError(f"{path} exists and is not a regular file")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=path.parent)
+        os.close(fd)
+    except OSError as error:
+        raise _output_error(path, error) from None
+    try:
+        yield Path(tmp)
+        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp's 0600 would hide a report from its readers
+        os.replace(tmp, path)
+    except OSError as error:
+        if isinstance(error, MotionkitError):
+            raise
+        raise _output_error(path, error) from None
+    finally:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+
+
+def _umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
 
 
 def save_npy(path, array: np.ndarray) -> None:
     """Save ``array`` to ``path`` (``.npy``) atomically."""
     array = np.asarray(array)
-    _atomic_write(Path(path), lambda handle: np.save(handle, array, allow_pickle=False))
+    atomic_write(Path(path), lambda handle: np.save(handle, array, allow_pickle=False))
 
 
 def save_text(path, text: str) -> None:
     """Write ``text`` (UTF-8) to ``path`` atomically."""
-    _atomic_write(Path(path), lambda handle: handle.write(text.encode("utf-8")))
+    atomic_write(Path(path), lambda handle: handle.write(text.encode("utf-8")))
 
 
 def save_json(path, obj) -> None:

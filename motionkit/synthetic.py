@@ -149,11 +149,11 @@ def write_wav(path, signal: np.ndarray, sample_rate: int) -> None:
 
     from scipy.io import wavfile
 
-    from .io import _atomic_write
+    from .io import atomic_write
 
     buffer = _io.BytesIO()
     wavfile.write(buffer, sample_rate, (np.clip(signal, -1, 1) * 32767).astype(np.int16))
-    _atomic_write(Path(path), lambda handle: handle.write(buffer.getvalue()))
+    atomic_write(Path(path), lambda handle: handle.write(buffer.getvalue()))
 
 
 def make_aist_corpus(

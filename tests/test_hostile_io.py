@@ -3,6 +3,7 @@
 import os
 import signal
 import zipfile
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -179,3 +180,26 @@ def test_body_model_with_string_arrays_is_a_named_error(tmp_path):
     path.write_bytes(pickle.dumps(model, protocol=2))
     with pytest.raises(MotionkitError, match=r"strings\.pkl: non-numeric model arrays"):
         load_body_model(path)
+
+
+def test_unwritable_outputs_are_one_line_errors_naming_the_file(tmp_path):
+    from click.testing import CliRunner
+
+    from motionkit.io import OutputFileError, atomic_output, atomic_write
+    from motionkit_cli.main import cli
+
+    # /proc refuses new files even for root (permission bits do not stop root).
+    target = Path("/proc/motionkit-test-output.npy")
+    with pytest.raises(OutputFileError, match=r"^cannot write /proc/motionkit-test-output\.npy: "):
+        atomic_write(target, lambda handle: handle.write(b"x"))
+    with pytest.raises(OSError):  # still an OSError for callers that handle I/O errors
+        with atomic_output(target):
+            pass
+    motion = tmp_path / "walk.npy"
+    from motionkit.synthetic import walking
+
+    np.save(motion, walking(30))
+    result = CliRunner().invoke(cli, ["export", "bvh", str(motion), "/proc/motionkit-test.bvh"])
+    assert result.exit_code == 1
+    assert result.output.strip().splitlines()[-1] == (
+        "Error: cannot write /proc/motionkit-test.bvh: No such file or directory")

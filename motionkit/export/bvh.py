@@ -22,7 +22,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from ..exceptions import ParameterError
-from ..io import _atomic_write
+from ..io import atomic_write
 from ..skeleton import HML_JOINT_NAMES, HML_NUM_JOINTS, T2M_PARENTS
 
 __all__ = ["write_bvh", "bvh_text"]
@@ -99,4 +99,4 @@ def bvh_text(poses, translation, rest_joints, fps: float) -> str:
 def write_bvh(path, poses, translation, rest_joints, fps: float) -> None:
     """Write :func:`bvh_text` to ``path`` atomically."""
     text = bvh_text(poses, translation, rest_joints, fps)
-    _atomic_write(Path(path), lambda handle: handle.write(text.encode("ascii")))
+    atomic_write(Path(path), lambda handle: handle.write(text.encode("ascii")))

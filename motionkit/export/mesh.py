@@ -24,7 +24,7 @@ from typing import Literal
 import numpy as np
 
 from ..exceptions import MissingDependencyError, ParameterError
-from ..io import _atomic_write
+from ..io import atomic_write
 from ..skeleton import T2M_PARENTS
 from ..util import valid_joints
 
@@ -121,7 +121,7 @@ def write_mesh_sequence(directory, stem: str, vertices, faces, *, file_format: L
         data = mesh.export(file_type=file_format)
         data = data.encode("utf-8") if isinstance(data, str) else data
         path = Path(directory) / f"{stem}_{frame:05d}.{file_format}"
-        _atomic_write(path, lambda handle, data=data: handle.write(data))
+        atomic_write(path, lambda handle, data=data: handle.write(data))
         paths.append(path)
     return paths
 
@@ -135,4 +135,4 @@ def write_glb(path, vertices, faces, *, fps: float) -> None:
                            node_name=f"frame_{frame:05d}", geom_name=f"mesh_{frame:05d}")
     scene.metadata["extras"] = {"fps": float(fps), "num_frames": len(vertices)}
     buffer = io.BytesIO(scene.export(file_type="glb"))
-    _atomic_write(Path(path), lambda handle: handle.write(buffer.getvalue()))
+    atomic_write(Path(path), lambda handle: handle.write(buffer.getvalue()))

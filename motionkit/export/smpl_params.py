@@ -18,7 +18,7 @@ import numpy as np
 
 from ..body.safe_pickle import safe_load_pickle
 from ..exceptions import MotionkitError
-from ..io import _atomic_write
+from ..io import atomic_write
 
 __all__ = ["SmplParams", "load_smpl_params", "save_smpl_params"]
 
@@ -54,13 +54,13 @@ def save_smpl_params(path, params: SmplParams) -> None:
     }
     if path.suffix == ".pkl":
         payload = pickle.dumps(arrays, protocol=4)
-        _atomic_write(path, lambda handle: handle.write(payload))
+        atomic_write(path, lambda handle: handle.write(payload))
     elif path.suffix == ".npz":
         extra = {"betas": np.asarray(params.betas, dtype=np.float64),
                  "fps": np.array([np.nan if params.fps is None else params.fps])}
         buffer = io.BytesIO()
         np.savez(buffer, **arrays, **extra)
-        _atomic_write(path, lambda handle: handle.write(buffer.getvalue()))
+        atomic_write(path, lambda handle: handle.write(buffer.getvalue()))
     else:
         raise MotionkitError(f"{path}: SMPL parameters are written as .pkl (AIST++) or .npz")
 

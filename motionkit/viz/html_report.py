@@ -154,7 +154,7 @@ def html_report(
 
 def write_html_report(path, result: dict, **options) -> Path:
     """:func:`html_report` written atomically to ``path`` (refused through a symlink)."""
-    from .video import atomic_output
+    from ..io import atomic_output
 
     path = Path(path)
     text = html_report(result, **options)

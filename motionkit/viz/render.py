@@ -10,7 +10,8 @@ import numpy as np
 
 from ..exceptions import ParameterError
 from .scene import build_scene
-from .video import atomic_output, frame_writer, mux_audio
+from ..io import atomic_output
+from .video import frame_writer, mux_audio
 
 __all__ = ["render_motion", "render_filmstrip", "VIDEO_SUFFIXES"]
 

@@ -8,8 +8,6 @@ refused.
 
 from __future__ import annotations
 
-import contextlib
-import os
 import subprocess
 import tempfile
 from pathlib import Path
@@ -17,8 +15,9 @@ from pathlib import Path
 import numpy as np
 
 from ..exceptions import MissingDependencyError, ParameterError
+from ..io import atomic_output
 
-__all__ = ["ffmpeg_exe", "atomic_output", "frame_writer", "mux_audio", "decode_audio", "audio_duration"]
+__all__ = ["ffmpeg_exe", "frame_writer", "mux_audio", "decode_audio", "audio_duration"]
 
 AUDIO_RATE = 44100
 
@@ -30,32 +29,6 @@ def ffmpeg_exe() -> str:
     except ImportError:  # pragma: no cover - a core dependency
         raise MissingDependencyError("video output needs imageio-ffmpeg: pip install imageio-ffmpeg") from None
     return imageio_ffmpeg.get_ffmpeg_exe()
-
-
-@contextlib.contextmanager
-def atomic_output(path):
-    """Yield a temporary path with ``path``'s suffix in its folder; rename it to ``path`` on success."""
-    path = Path(path)
-    if path.is_symlink():
-        raise ParameterError(f"{path} is a symbolic link; refusing to write through it")
-    if path.exists() and not path.is_file():
-        raise ParameterError(f"{path} exists and is not a regular file")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=path.parent)
-    os.close(fd)
-    try:
-        yield Path(tmp)
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp's 0600 would hide a report from its readers
-        os.replace(tmp, path)
-    finally:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-
-
-def _umask() -> int:
-    mask = os.umask(0o022)
-    os.umask(mask)
-    return mask
 
 
 def frame_writer(path: Path, size: tuple[int, int], fps: float):
