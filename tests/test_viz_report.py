@@ -86,6 +86,10 @@ def test_report_holds_the_tables_and_inline_images(scored):
     header = rows[0]
     assert {"id", "bas", "pfc"} <= set(header)
     assert sorted(r[header.index("id")] for r in rows[1:]) == sorted(CLIPS)
+    # Per-clip warnings read as text, not as a Python list ("[]").
+    warnings_by_id = {r[header.index("id")]: r[header.index("warnings")] for r in rows[1:]}
+    expected = {row["id"]: "; ".join(row["warnings"]) for row in result["per_sequence"]}
+    assert warnings_by_id == expected and "[]" not in warnings_by_id.values()
     provenance = dict(page.tables["provenance"][1:])
     assert provenance["protocol"] == "bailando" and provenance["bas_variant"].startswith("bailando")
     kinds = sorted(image["class"] for image in page.images)

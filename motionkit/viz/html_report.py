@@ -134,7 +134,7 @@ def html_report(
     rows = result.get("per_sequence") or []
     if rows:
         body += ["<h2>Per sequence</h2>", '<p class="small">Click a column header to sort.</p>',
-                 _table(pd.DataFrame(rows), sortable=True, table_id="per-sequence")]
+                 _table(pd.DataFrame([_cells(row) for row in rows]), sortable=True, table_id="per-sequence")]
     files = _prediction_files(pred_dir)
     shown = [row["id"] for row in rows if row.get("id") in files][:max_sequences]
     if shown:
@@ -150,6 +150,12 @@ def html_report(
     return (f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8"><title>{html.escape(title)}</title>'
             f"<style>{_STYLE}</style></head><body>\n" + "\n".join(body)
             + f"\n<script>{_SORTER}</script></body></html>\n")
+
+
+def _cells(row: dict) -> dict:
+    """A per-sequence row as table cells: lists (the clip's warnings) as one "; "-joined text."""
+    return {key: "; ".join(map(str, value)) if isinstance(value, (list, tuple)) else value
+            for key, value in row.items()}
 
 
 def write_html_report(path, result: dict, **options) -> Path:
