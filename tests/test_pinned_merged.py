@@ -92,3 +92,124 @@ def test_frozen_pose_guard_threshold_and_default_frame_rate():
 def test_frozen_pose_guard_refuses_bad_thresholds(bad):
     with pytest.raises(ParameterError, match=r"^min_speed_range must be a non-negative speed in m/s, got "):
         kinematic_beats(_borderline_motion(0.02), min_speed_range=bad)
+
+
+# --- music_beats: the input bounds ----------------------------------------------------------------
+
+def test_music_beats_amplitude_bound_is_exclusive_and_named():
+    from motionkit.features import music_beats
+
+    with pytest.raises(ParameterError, match=r"^audio samples reach 2e\+06; expected amplitudes within \+-1e\+06 "):
+        music_beats(np.full(2048, 2e6), sr=30720)
+    at_bound = np.zeros(30720)
+    at_bound[::3072] = 1e6  # clicks exactly at the bound are accepted (beats tracked)
+    assert music_beats(at_bound, sr=30720).dtype == np.int64
+
+
+def test_music_beats_beyond_float32_is_refused_without_a_warning():
+    import warnings
+
+    from motionkit.features import music_beats
+
+    signal = np.zeros(2048)
+    signal[7] = 1e39  # finite in float64, inf once cast to librosa's float32
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the cast's overflow is handled, not warned about
+        with pytest.raises(ParameterError,
+                           match=r"^audio contains NaN or inf samples \(or samples beyond the float32 range\)$"):
+            music_beats(signal, sr=30720)
+
+
+# --- stillness: the speed range behind the guard ----------------------------------------------------
+
+def _accelerating(n_frames: int = 50, c: float = 1e-3) -> np.ndarray:
+    """Joint 0 at x = c t^2 (t in frames), joint 1 still: per-frame steps c (2t + 1) for the mover."""
+    joints = np.zeros((n_frames, 2, 3))
+    joints[:, 0, 0] = c * np.arange(n_frames) ** 2
+    return joints
+
+
+def test_speed_range_closed_form_units_and_smoothing():
+    from motionkit.features.stillness import speed_range
+
+    joints, c, n = _accelerating(), 1e-3, 50
+    # Unsmoothed: mean over 2 joints of c (2t + 1), t = 0..n-2, spans c (2 (n - 2)) / 2 per frame.
+    expected_per_frame = c * 2 * (n - 2) / 2
+    assert speed_range(joints, fps=20, sigma=0) == pytest.approx(expected_per_frame * 20, rel=1e-12)
+    assert speed_range(joints, sigma=0) == pytest.approx(expected_per_frame * 60, rel=1e-12)  # default 60 FPS
+    smoothed = np.ptp(gaussian_filter(c * (2 * np.arange(n - 1) + 1) / 2, 5.0)) * 60
+    assert speed_range(joints) == pytest.approx(smoothed, rel=1e-12)  # default sigma 5
+    assert speed_range(joints.astype(np.float32), sigma=0) == pytest.approx(expected_per_frame * 60, rel=1e-5)
+    assert speed_range(np.zeros((2, 22, 3))) == 0.0
+    for bad in (-1.0, float("nan"), "wide"):
+        with pytest.raises(ParameterError, match=r"^sigma must be a non-negative number of frames, got "):
+            speed_range(joints, sigma=bad)
+    with pytest.raises(ParameterError):
+        speed_range(joints[:1])  # one frame has no speed
+
+
+def test_is_too_still_is_strict_and_uses_the_frame_rate():
+    from motionkit.features.stillness import is_too_still, speed_range
+
+    joints = _accelerating()
+    at_60 = speed_range(joints, fps=60)
+    assert not is_too_still(joints, threshold=at_60)  # equal to the threshold: moving
+    assert is_too_still(joints, threshold=np.nextafter(at_60, np.inf))
+    assert is_too_still(joints, fps=20, threshold=at_60)  # the same steps at 20 FPS are 3x slower
+
+
+def test_still_note_lists_at_most_five_clips():
+    from motionkit.features.stillness import MIN_BEAT_SPEED_RANGE, still_note
+
+    five = still_note(["a", "b", "c", "d", "e"], 9)
+    assert five == (f"5 of 9 predictions barely move (speed range < {MIN_BEAT_SPEED_RANGE} m/s): "
+                    "no kinematic beats, BAS 0 (a, b, c, d, e)")
+    six = still_note(["a", "b", "c", "d", "e", "f"], 6)
+    assert six.endswith("(a, b, c, d, e, ...)") and six.startswith("6 of 6 ")
+
+
+# --- beat_alignment_pairs: the matched beats the score averages ---------------------------------------
+
+def _brute_force_pairs(queries, targets, sigma):
+    queries, targets = np.asarray(queries, float), np.asarray(targets, float)
+    distances = np.abs(queries[:, None] - targets[None, :])
+    # The earliest target among equally near ones (targets sorted first).
+    order = np.argsort(targets, kind="stable")
+    nearest = targets[order][np.argmin(distances[:, order], axis=1)]
+    return queries, nearest, np.exp(-((queries - nearest) ** 2) / (2.0 * sigma**2))
+
+
+@pytest.mark.parametrize("targets", [[40.0], [5.0, 30.0, 31.0, 90.0], [90.0, 5.0, 50.0], [10.0, 20.0]])
+def test_beat_alignment_pairs_equal_a_brute_force_search(targets):
+    from motionkit.metrics import beat_align_score
+    from motionkit.metrics.bas import beat_alignment_pairs
+
+    music = np.array([0.0, 4.0, 15.0, 30.5, 60.0, 100.0])  # before, between (a tie at 15), after all targets
+    for variant, (queries, other) in {"bailando": (music, targets), "fact": (targets, music)}.items():
+        got = beat_alignment_pairs(music, targets, sigma=3, variant=variant)
+        expected = _brute_force_pairs(queries, other, 3.0)
+        for name, a, b in zip(("queries", "nearest", "scores"), got, expected):
+            np.testing.assert_allclose(a, b, rtol=0, atol=1e-15, err_msg=f"{variant} {name}")
+        assert beat_align_score(music, targets, sigma=3, variant=variant) == pytest.approx(expected[2].mean(), abs=1e-15)
+    empty = beat_alignment_pairs([], targets)
+    assert [a.shape for a in empty] == [(0,), (0,), (0,)]
+
+
+def test_beat_frames_messages_name_the_input():
+    from motionkit.metrics import beat_align_score
+
+    with pytest.raises(ParameterError, match=r"^motion_beats contains negative frame indices \(first: -2\); "):
+        beat_align_score([1.0, 5.0], [3.0, -2.0, -7.0])
+    with pytest.raises(ParameterError, match=r"^music_beats must hold real frame indices .*got dtype complex128$"):
+        beat_align_score(np.array([1 + 2j]), [3.0])
+    with pytest.raises(ParameterError, match=r"^music_beats must be a 1-d array of beat frame indices \("):
+        beat_align_score([[1.0], [2.0, 3.0]], [3.0])
+    one_hot = np.zeros(10, dtype=bool)
+    one_hot[[2, 7]] = True
+    assert beat_align_score(one_hot, [2.0, 7.0]) == 1.0
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # distance^2 overflows and exp underflows: score 0, no warning
+        assert beat_align_score([0.0], [1e300], sigma=1e-3) == 0.0
+        assert beat_align_score([0.0], [40.0], sigma=1.0) == 0.0
