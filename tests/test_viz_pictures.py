@@ -12,6 +12,7 @@ pytest.importorskip("imageio_ffmpeg")
 from motionkit.skeleton import HML_TARGET_OFFSETS, T2M_PARENTS  # noqa: E402
 from motionkit.viz import draw_frame, motion_from_array, project_to_pixels, render_motion  # noqa: E402
 from motionkit.viz.scene import CHAIN_COLOURS  # noqa: E402
+from video_probe import probe  # noqa: E402
 
 LEFT_FOOT, RIGHT_FOOT, HEAD, PELVIS = 10, 11, 15, 0
 
@@ -70,21 +71,6 @@ def test_real_humanml3d_pose_is_upright_and_not_mirrored(humanml3d_dir):
     pixels = project_to_pixels(scene, 0, joints[0, [LEFT_FOOT, RIGHT_FOOT, HEAD, PELVIS]])
     assert pixels[0, 0] > pixels[1, 0]
     assert pixels[2, 1] < pixels[3, 1]
-
-
-def probe(path):
-    """(frames, seconds) of a video: frames decoded by imageio-ffmpeg, seconds from the container
-    header (imageio-ffmpeg < 0.5 reports the last frame's start time instead)."""
-    import re
-    import subprocess
-
-    import imageio_ffmpeg
-
-    frames = imageio_ffmpeg.count_frames_and_secs(str(path))[0]
-    header = subprocess.run([imageio_ffmpeg.get_ffmpeg_exe(), "-hide_banner", "-i", str(path)],
-                            capture_output=True, text=True).stderr
-    h, m, s = re.search(r"Duration: (\d+):(\d+):([\d.]+)", header).groups()
-    return frames, 3600 * int(h) + 60 * int(m) + float(s)
 
 
 @pytest.mark.parametrize("suffix", [".mp4", ".gif"])
