@@ -53,6 +53,7 @@ MODULES: dict[str, list[str]] = {
     "features/beats.py": ["tests/test_dance_beats.py", "tests/test_dance_pfc.py", "tests/test_pinned_beats.py",
                           "tests/test_pinned_merged.py", "tests/test_hostile_eval.py", "tests/test_hostile_values.py"],
     "features/humanml3d.py": ["tests/test_hml263.py", "tests/test_pinned_features.py", "tests/test_layout_stats.py",
+                              "tests/test_pinned_merged.py",
                               "tests/test_features_torch.py", "tests/test_hml263_degenerate.py"],
     "audio/beats.py": ["tests/test_dance_beats.py", "tests/test_pinned_beats.py", "tests/test_hostile_values.py",
                        "tests/test_pinned_merged.py"],

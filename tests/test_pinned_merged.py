@@ -213,3 +213,13 @@ def test_beat_frames_messages_name_the_input():
         warnings.simplefilter("error")  # distance^2 overflows and exp underflows: score 0, no warning
         assert beat_align_score([0.0], [1e300], sigma=1e-3) == 0.0
         assert beat_align_score([0.0], [40.0], sigma=1.0) == 0.0
+
+
+def test_mean_std_refuses_an_empty_sequence_and_takes_one_frame():
+    from motionkit.features import mean_std
+
+    with pytest.raises(ParameterError, match=r"^sequence 1 must have shape \(T, 263\) with T >= 1, got \(0, 263\)$"):
+        mean_std([np.ones((3, 263)), np.zeros((0, 263))])
+    mean, std = mean_std([np.full((1, 263), 2.0)])  # one frame is a sequence
+    np.testing.assert_array_equal(mean, np.full(263, 2.0))
+    np.testing.assert_array_equal(std, np.zeros(263))
