@@ -73,7 +73,8 @@ def _borderline_motion(range_m_per_s: float, fps: float = 60.0) -> np.ndarray:
     at ``fps``, scaled with the curve computed here by numpy + scipy."""
     t = np.arange(300)
     base = np.zeros((300, 2, 3))
-    base[:, :, 0] = np.sin(2 * np.pi * t / 40.0)[:, None] * np.array([1.0, 0.5])
+    # A period of 37 frames: speed minima never fall between two equal frames (FACT's minima are strict).
+    base[:, :, 0] = np.sin(2 * np.pi * t / 37.0)[:, None] * np.array([1.0, 0.5])
     speed = gaussian_filter(np.linalg.norm(np.diff(base, axis=0), axis=2).mean(axis=1), 5.0)
     return base * (range_m_per_s / (np.ptp(speed) * fps))
 
@@ -223,3 +224,17 @@ def test_mean_std_refuses_an_empty_sequence_and_takes_one_frame():
     mean, std = mean_std([np.full((1, 263), 2.0)])  # one frame is a sequence
     np.testing.assert_array_equal(mean, np.full(263, 2.0))
     np.testing.assert_array_equal(std, np.zeros(263))
+
+
+def test_frozen_pose_guard_is_strict_at_the_threshold_for_both_variants():
+    motion = _borderline_motion(0.05)
+    motion = np.concatenate([motion, np.zeros((len(motion), 3, 3))], axis=1)  # 5 joints: FACT divides by 5
+    # The guard's curve written out: Bailando's smoothed mean speed; FACT's summed speed per joint.
+    step = np.sqrt(np.sum((motion[1:] - motion[:-1]) ** 2, axis=2))
+    bailando = np.ptp(gaussian_filter(np.mean(step, axis=1), 5.0)) * 60.0
+    fact_speed = np.concatenate([[0.0], np.sum(np.linalg.norm(np.diff(motion.astype(np.float32), axis=0), axis=2),
+                                               axis=1)])
+    fact = np.ptp(fact_speed.astype(np.float64)) * 60.0 / 5
+    for variant, at in (("bailando", bailando), ("fact", fact)):
+        assert kinematic_beats(motion, variant=variant, min_speed_range=at * (1 - 1e-9)).size > 0, variant
+        assert kinematic_beats(motion, variant=variant, min_speed_range=at * (1 + 1e-9)).size == 0, variant

@@ -109,10 +109,11 @@ def kinematic_beats(
         If ``joints`` is not ``(T, J, 3)`` with ``T >= 2`` or an option is invalid.
     """
     valid_choice(variant, BEAT_VARIANTS, name="variant")
-    sigma = (5.0 if variant == "bailando" else 0.0) if sigma is None else float(sigma)
+    if sigma is not None:  # None: the variant's default, resolved by kinematic_speed
+        sigma = float(sigma)
+        if not np.isfinite(sigma) or sigma < 0:
+            raise ParameterError(f"sigma must be a non-negative number of frames, got {sigma!r}")
     order = (1 if variant == "bailando" else 10) if order is None else order
-    if not np.isfinite(sigma) or sigma < 0:
-        raise ParameterError(f"sigma must be a non-negative number of frames, got {sigma!r}")
     order = valid_int(order, name="order")
     try:
         min_speed_range = float(min_speed_range)
