@@ -142,6 +142,10 @@ def test_speed_range_closed_form_units_and_smoothing():
     assert speed_range(joints) == pytest.approx(smoothed, rel=1e-12)  # default sigma 5
     assert speed_range(joints.astype(np.float32), sigma=0) == pytest.approx(expected_per_frame * 60, rel=1e-5)
     assert speed_range(np.zeros((2, 22, 3))) == 0.0
+    light = np.ptp(gaussian_filter(c * (2 * np.arange(n - 1) + 1) / 2, 0.5)) * 60  # smoothing below one frame
+    assert speed_range(joints, sigma=0.5) == pytest.approx(light, rel=1e-12)
+    with pytest.raises(ParameterError, match=r"speed_range"):
+        speed_range(_accelerating(c=0.1), fps=1e308)  # a range of 4.8 m/frame overflows in m/s
     for bad in (-1.0, float("nan"), "wide"):
         with pytest.raises(ParameterError, match=r"^sigma must be a non-negative number of frames, got "):
             speed_range(joints, sigma=bad)
@@ -200,7 +204,14 @@ def test_beat_frames_messages_name_the_input():
     from motionkit.metrics import beat_align_score
 
     with pytest.raises(ParameterError, match=r"^motion_beats contains negative frame indices \(first: -2\); "):
-        beat_align_score([1.0, 5.0], [3.0, -2.0, -7.0])
+        beat_align_score([1.0, 5.0], [0.0, 0.5, 3.0, -2.0, -7.0])  # 0 and 0.5 are frames, -2 the first negative
+    from motionkit.metrics.bas import beat_alignment_pairs
+
+    with pytest.raises(ParameterError, match=r"^variant must be one of .*got 'BAILANDO'$"):
+        beat_alignment_pairs([1.0], [2.0], variant="BAILANDO")
+    with pytest.raises(ParameterError, match=r"^sigma must be a positive number of frames, got 0(\.0)?$"):
+        beat_alignment_pairs([1.0], [2.0], sigma=0)
+    assert [a.shape for a in beat_alignment_pairs([1.0, 4.0], [])] == [(0,), (0,), (0,)]  # no motion beats
     with pytest.raises(ParameterError, match=r"^music_beats must hold real frame indices .*got dtype complex128$"):
         beat_align_score(np.array([1 + 2j]), [3.0])
     with pytest.raises(ParameterError, match=r"^music_beats must be a 1-d array of beat frame indices \("):

@@ -33,8 +33,6 @@ MIN_BEAT_SPEED_RANGE = 0.01
 
 def curve_range_m_per_s(speed: np.ndarray, *, fps: float, per_joint_divisor: int = 1) -> float:
     """Range of a per-frame speed curve (metres per frame, summed over ``per_joint_divisor`` joints) in m/s."""
-    if speed.size == 0:
-        return 0.0
     return float(np.ptp(speed.astype(np.float64))) * float(fps) / per_joint_divisor
 
 

@@ -21,6 +21,7 @@ import warnings
 import numpy as np
 
 from ..exceptions import ParameterError
+from ..util import valid_choice
 
 __all__ = ["beat_align_score", "beat_alignment_pairs", "BAS_VARIANTS"]
 
@@ -54,6 +55,21 @@ def _beat_frames(beats, name: str) -> np.ndarray:
     return array
 
 
+def _queries_and_targets(music_beats, motion_beats, sigma, variant: str) -> tuple:
+    """Validated ``(queries, targets, sigma)``: the beats a variant averages over, and the other set."""
+    valid_choice(variant, BAS_VARIANTS, name="variant")
+    try:
+        sigma = float(sigma)
+    except (TypeError, ValueError):
+        raise ParameterError(f"sigma must be a positive number of frames, got {sigma!r}") from None
+    if not np.isfinite(sigma) or sigma <= 0:
+        raise ParameterError(f"sigma must be a positive number of frames, got {sigma!r}")
+    music = _beat_frames(music_beats, "music_beats")
+    motion = _beat_frames(motion_beats, "motion_beats")
+    queries, targets = (music, motion) if variant == "bailando" else (motion, music)
+    return queries, targets, sigma
+
+
 def beat_align_score(music_beats, motion_beats, *, sigma: float = 3, variant: str = "bailando") -> float:
     """Beat alignment score of one clip.
 
@@ -85,17 +101,7 @@ def beat_align_score(music_beats, motion_beats, *, sigma: float = 3, variant: st
     motionkit.ParameterError
         If an input is not 1-d numeric / boolean, or ``sigma`` is not positive.
     """
-    if variant not in BAS_VARIANTS:
-        raise ParameterError(f"variant must be one of {BAS_VARIANTS}, got {variant!r}")
-    try:
-        sigma = float(sigma)
-    except (TypeError, ValueError):
-        raise ParameterError(f"sigma must be a positive number of frames, got {sigma!r}") from None
-    if not np.isfinite(sigma) or sigma <= 0:
-        raise ParameterError(f"sigma must be a positive number of frames, got {sigma!r}")
-    music = _beat_frames(music_beats, "music_beats")
-    motion = _beat_frames(motion_beats, "motion_beats")
-    queries, targets = (music, motion) if variant == "bailando" else (motion, music)
+    queries, targets, sigma = _queries_and_targets(music_beats, motion_beats, sigma, variant)
     if queries.size == 0:
         if variant == "fact":
             return 0.0
@@ -132,11 +138,7 @@ def beat_alignment_pairs(music_beats, motion_beats, *, sigma: float = 3, variant
         score ``exp(-d^2 / (2 sigma^2))``; ``beat_align_score`` is
         ``scores.mean()``.  Empty arrays when either set is empty.
     """
-    if variant not in BAS_VARIANTS:
-        raise ParameterError(f"variant must be one of {BAS_VARIANTS}, got {variant!r}")
-    music = _beat_frames(music_beats, "music_beats")
-    motion = _beat_frames(motion_beats, "motion_beats")
-    queries, targets = (music, motion) if variant == "bailando" else (motion, music)
+    queries, targets, sigma = _queries_and_targets(music_beats, motion_beats, sigma, variant)
     if queries.size == 0 or targets.size == 0:
         return np.zeros(0), np.zeros(0), np.zeros(0)
-    return _matched_scores(queries, targets, float(sigma))
+    return _matched_scores(queries, targets, sigma)
