@@ -249,3 +249,15 @@ def test_frozen_pose_guard_is_strict_at_the_threshold_for_both_variants():
     for variant, at in (("bailando", bailando), ("fact", fact)):
         assert kinematic_beats(motion, variant=variant, min_speed_range=at * (1 - 1e-9)).size > 0, variant
         assert kinematic_beats(motion, variant=variant, min_speed_range=at * (1 + 1e-9)).size == 0, variant
+
+
+def test_music_beats_fact_tempo_prior_reaches_the_tracker():
+    from motionkit.features import music_beats
+    from motionkit.synthetic import click_track
+
+    clicks = click_track(8.0, bpm=100, sample_rate=30720, seed=0)  # a beat every 60 * 60 / 100 = 36 frames
+    default = music_beats(clicks, sr=30720, variant="fact")
+    half = music_beats(clicks, sr=30720, variant="fact", start_bpm=50)  # a 50-BPM prior locks to every 2nd click
+    assert np.median(np.diff(default)) == 36
+    assert np.median(np.diff(half)) == 72
+    np.testing.assert_array_equal(default, music_beats(clicks, sr=30720, variant="fact", start_bpm=120))
