@@ -261,3 +261,32 @@ def test_music_beats_fact_tempo_prior_reaches_the_tracker():
     assert np.median(np.diff(default)) == 36
     assert np.median(np.diff(half)) == 72
     np.testing.assert_array_equal(default, music_beats(clicks, sr=30720, variant="fact", start_bpm=120))
+
+
+# --- recover_root on a padded batch -----------------------------------------------------------------
+
+def test_recover_root_of_a_padded_batch_equals_each_clip_and_zeroes_the_padding(humanml3d_dir):
+    from motionkit.features import recover_root
+
+    features = np.load(humanml3d_dir / "new_joint_vecs" / "012314.npy").astype(np.float64)
+    clips = [features[:50], features[:30]]
+    batch = np.zeros((2, 50, 263))
+    for index, clip in enumerate(clips):
+        batch[index, : len(clip)] = clip
+    for options in ({"lengths": np.array([50, 30])}, {"mask": np.arange(50)[None, :] < np.array([[50], [30]])}):
+        heading, root = recover_root(batch, **options)
+        assert heading.shape == (2, 50) and root.shape == (2, 50, 3)
+        for index, clip in enumerate(clips):
+            one_heading, one_root = recover_root(clip)
+            np.testing.assert_array_equal(heading[index, : len(clip)], one_heading)
+            np.testing.assert_array_equal(root[index, : len(clip)], one_root)
+        assert not heading[1, 30:].any() and not root[1, 30:].any()
+
+
+def test_degenerate_joints_name_the_first_bad_frame(humanml3d_dir):
+    from motionkit.features import joints_to_hml263
+
+    joints = np.load(humanml3d_dir / "joints" / "000021.npy")[:60, :22].astype(np.float64)
+    joints[[12, 40], 15] = joints[[12, 40], 12]  # head on the neck on frames 12 and 40
+    with pytest.raises(ParameterError, match=r"joint 15 \(head\) coincides with its parent 12 \(neck\) on frame 12"):
+        joints_to_hml263(joints)
