@@ -290,3 +290,16 @@ def test_degenerate_joints_name_the_first_bad_frame(humanml3d_dir):
     joints[[12, 40], 15] = joints[[12, 40], 12]  # head on the neck on frames 12 and 40
     with pytest.raises(ParameterError, match=r"joint 15 \(head\) coincides with its parent 12 \(neck\) on frame 12"):
         joints_to_hml263(joints)
+
+
+def test_foot_contacts_on_torch_checks_the_joint_axis_by_name(humanml3d_dir):
+    torch = pytest.importorskip("torch")
+    from motionkit.features import foot_contacts
+
+    with pytest.raises(ParameterError, match=r"positions"):
+        foot_contacts(torch.zeros(10, 22, 2))  # two coordinates per joint
+    # float32 tensors are thresholded in float64, like numpy input (the reference-tested path).
+    walk = np.load(humanml3d_dir / "new_joints" / "012314.npy").astype(np.float32)
+    contacts = foot_contacts(torch.from_numpy(walk))
+    assert contacts.dtype == torch.float32
+    np.testing.assert_array_equal(contacts.numpy(), foot_contacts(walk.astype(np.float64)))
