@@ -473,6 +473,19 @@ def load_npz(source, *, name=None, max_bytes=None, max_frames=None) -> CheckedNp
 # --------------------------------------------------------------------------- writes
 
 
+def _temporary_beside(path: Path, *, prefix: str, suffix: str) -> tuple:
+    """``(fd, name)`` of a new temporary file in ``path``'s folder (created if needed).
+
+    Beside the destination, so that the final rename never crosses a file-system
+    boundary (rename is atomic only then).
+    """
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        return tempfile.mkstemp(prefix=prefix, suffix=suffix, dir=path.parent)
+    except OSError as error:
+        raise _output_error(path, error) from None
+
+
 def atomic_write(path, write) -> None:
     """Write ``path`` atomically: ``write(binary_handle)`` into a temporary file beside it, fsync, rename.
 
@@ -482,13 +495,7 @@ def atomic_write(path, write) -> None:
         The folder or the file cannot be written.
     """
     path = Path(path)
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        # The temporary file lives in the destination folder so that the final
-        # rename never crosses a file-system boundary (rename is atomic only then).
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    except OSError as error:
-        raise _output_error(path, error) from None
+    fd, tmp = _temporary_beside(path, prefix=f".{path.name}.", suffix=".tmp")
     try:
         with os.fdopen(fd, "wb") as handle:
             write(handle)
@@ -522,12 +529,8 @@ def atomic_output(path):
         raise ParameterError(f"{path} is a symbolic link; refusing to write through it")
     if path.exists() and not path.is_file():
         raise ParameterError(f"{path} exists and is not a regular file")
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=path.parent)
-        os.close(fd)
-    except OSError as error:
-        raise _output_error(path, error) from None
+    fd, tmp = _temporary_beside(path, prefix=f".{path.stem}.", suffix=path.suffix)
+    os.close(fd)
     try:
         yield Path(tmp)
         os.chmod(tmp, 0o666 & ~_umask())  # mkstemp's 0600 would hide a report from its readers

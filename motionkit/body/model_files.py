@@ -8,7 +8,6 @@ for a shape are ``J = J_regressor @ (v_template + shapedirs . betas)``
 
 from __future__ import annotations
 
-import hashlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -16,6 +15,7 @@ import numpy as np
 
 from ..exceptions import MotionkitError, ParameterError
 from ..io import load_npz
+from ..util import sha256_file
 from .safe_pickle import safe_load_pickle, to_array
 
 __all__ = ["BodyModel", "load_body_model"]
@@ -90,14 +90,6 @@ class BodyModel:
         if not np.all(np.isfinite(betas)):
             raise ParameterError("betas contains NaN or inf values")
         return self.template_joints + self.joint_shapedirs[:, :, : len(betas)] @ betas
-
-
-def _file_sha256(path: Path) -> str:
-    digest = hashlib.sha256()
-    with open(path, "rb") as handle:
-        for block in iter(lambda: handle.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
 
 
 def _read_npz(path: Path, keys=_REQUIRED_KEYS) -> dict:
@@ -205,6 +197,6 @@ def load_body_model(path) -> BodyModel:
         template_joints=template_joints,
         joint_shapedirs=joint_shapedirs,
         path=str(path),
-        sha256=_file_sha256(path),
+        sha256=sha256_file(path),
         num_vertices=num_vertices,
     )
