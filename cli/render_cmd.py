@@ -35,7 +35,7 @@ def input_files(inputs, ids) -> list[Path]:
                 if found is None:
                     raise click.ClickException(f"no {clip}.npy in {item}/new_joint_vecs or {item}/new_joints")
                 files.append(found)
-        elif item.is_file():
+        elif item.exists():  # files; a special file is refused by name when it is read
             files.append(item)
         else:
             raise click.ClickException(f"input not found: {item}")

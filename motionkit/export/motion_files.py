@@ -20,7 +20,7 @@ def load_joint_motion(path, *, variant: str = "humanml3d") -> np.ndarray:
     from ..features import HML263_DIM, hml263_to_joints
 
     path = Path(path)
-    if not path.is_file():
+    if not path.exists():  # a special file is refused by load_npy, which says what it is
         raise MotionkitError(f"motion file not found: {path}")
     try:
         array = load_npy(path)

@@ -114,7 +114,7 @@ def load_motion(path, *, fps: float = 20.0, kind: InputKind = "auto", title: Opt
     from ..io import load_npy
 
     path = Path(path)
-    if not path.is_file():
+    if not path.exists():  # a special file is refused by load_npy, which says what it is
         raise ParameterError(f"motion file not found: {path}")
     try:
         array = load_npy(path)
