@@ -75,15 +75,20 @@ def valid_joints(
     return array
 
 
+def valid_positive(value, *, name: str) -> float:
+    """Check a finite number > 0 (a frame rate, a threshold) and return it as a float."""
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name} must be a positive number, got {value!r}") from None
+    if not np.isfinite(number) or number <= 0:
+        raise ParameterError(f"{name} must be a positive number, got {value!r}")
+    return number
+
+
 def valid_fps(fps, *, name: str = "fps") -> float:
     """Check a frame rate (frames per second): a finite number > 0."""
-    try:
-        value = float(fps)
-    except (TypeError, ValueError):
-        raise ParameterError(f"{name} must be a positive number, got {fps!r}") from None
-    if not np.isfinite(value) or value <= 0:
-        raise ParameterError(f"{name} must be a positive number, got {fps!r}")
-    return value
+    return valid_positive(fps, name=name)
 
 
 def valid_features(features, *, dim: int = 263, name: str = "features", batched: bool = True) -> np.ndarray:
