@@ -21,6 +21,10 @@ Pipeline of :func:`joints_to_hml263` (positions ``(T, 22, 3)``, metres, y-up):
    frames); root rotation = heading -> +Z; IK swing rotations of every bone;
 7. root-relative, heading-aligned joint positions ("RIC");
 8. assemble ``T - 1`` frames of 263 channels (velocities need frame t + 1).
+
+Steps 1, 4 (the turn), 5 and 6-8 per bone run as compiled loops
+(:mod:`._hml263_kernel`, numba); the rest is numpy and scipy.  The outputs are
+bit-identical to the whole-array numpy formulation they replaced.
 """
 
 from __future__ import annotations
@@ -33,7 +37,7 @@ from scipy.ndimage import gaussian_filter1d
 
 from ..exceptions import ParameterError
 from .._array_api import NUMPY, masked, namespace, take, valid_frame_mask, valid_tensor
-from ..rotations import cont6d_parts, qbetween, qinv, qmul_conj_parts, qmul_parts
+from ..rotations import qbetween, qinv, qmul_parts
 from ..skeleton import (
     FACE_JOINTS,
     HML_NUM_JOINTS,
@@ -45,7 +49,8 @@ from ..skeleton import (
     T2M_PARENTS,
     T2M_RAW_OFFSETS,
 )
-from ..util import valid_features, valid_joints
+from ..util import valid_features, valid_joints, valid_positive
+from . import _hml263_kernel
 from .layout import (
     FOOT_CONTACTS,
     HML263_DIM,
@@ -85,19 +90,9 @@ _IK_PARENT_REFERENCE = np.array(
     [-1 if (p == 0 or c in (13, 14)) else p for c, p in enumerate(T2M_PARENTS[1:], start=1)]
 )
 _IK_PARENT_FIXED = np.array([-1 if p == 0 else p for p in T2M_PARENTS[1:]])
-
-
-def _bone_paths(parents) -> np.ndarray:
-    """(J, J-1) matrix: entry (j, k) is 1 when bone k (ending at joint k+1) lies on root -> j."""
-    paths = np.zeros((len(parents), len(parents) - 1))
-    for joint in range(1, len(parents)):
-        paths[joint] = paths[parents[joint]]
-        paths[joint, joint - 1] = 1.0
-    return paths
-
-
-_BONE_PATHS = _bone_paths(T2M_PARENTS)
 _FEET = np.array(LEFT_FOOT_JOINTS + RIGHT_FOOT_JOINTS)
+#: First channels of the blocks the compiled encoder writes.
+_CHANNEL_STARTS = np.array([FOOT_CONTACTS.start, ROTATIONS_6D.start, RIC_POSITIONS.start, LOCAL_VELOCITIES.start])
 #: Bones (index = joint - 1) of the leg whose length sets the root scale, and the target's length of it.
 _LEG_BONES = np.array(LEG_LENGTH_JOINTS) - 1
 _TARGET_LEG = float(HML_TARGET_BONE_LENGTHS[list(LEG_LENGTH_JOINTS)].sum())
@@ -107,8 +102,8 @@ def _swing_tables(rest: np.ndarray):
     """Gather tables of the unscaled swing ``(u.v, u x v)`` for axis-aligned rest directions ``rest (21, 3)``.
 
     For ``u = s e_a`` every one of the four numbers is ``sign * v[axis]``
-    (sign 0 for the component of ``u x v`` along ``a``).  Returns axes ``(4, 21)``,
-    bone indices ``(4, 21)`` and signs ``(4, 21, 1)``.
+    (sign 0 for the component of ``u x v`` along ``a``).  Returns axes and
+    signs, each ``(4, 21)``.
     """
     axis = np.argmax(np.abs(rest), axis=1)
     sign = rest[np.arange(len(rest)), axis]
@@ -123,20 +118,14 @@ def _swing_tables(rest: np.ndarray):
         bones = axis == a
         axes[1 + a1, bones], signs[1 + a1, bones] = a2, -sign[bones]
         axes[1 + a2, bones], signs[1 + a2, bones] = a1, sign[bones]
-    return axes, np.broadcast_to(np.arange(len(rest)), axes.shape), signs[:, :, None]
+    return axes, signs
 
 
-_SWING_AXES, _SWING_BONES, _SWING_SIGNS = _swing_tables(T2M_RAW_OFFSETS[1:])
+_SWING_AXES, _SWING_SIGNS = _swing_tables(T2M_RAW_OFFSETS[1:])
+#: Input dtypes the compiled loops read as they are (native float32 / float64).
+_KERNEL_DTYPES = (np.dtype(np.float32), np.dtype(np.float64))
 #: Shortest bone (m) that still has a direction; real bones are centimetres long.
 _MIN_BONE_LENGTH_M = 1e-6
-#: Frames per block of the per-frame stages of :func:`joints_to_hml263`.  Block
-#: by block, every float64 temporary is at most (21, 256) (43 KB): below glibc's
-#: 128 KiB mmap threshold, so the allocator recycles it instead of mapping and
-#: page-faulting fresh memory for each one (about half the time of a 2000-frame
-#: sequence without blocks), and it stays in cache.
-_FORWARD_BLOCK_FRAMES = 256
-#: Frames per block of :func:`hml263_to_joints` on numpy input (same reason).
-_INVERSE_BLOCK_FRAMES = 1024
 
 
 def _check_variant(variant: str) -> None:
@@ -144,27 +133,23 @@ def _check_variant(variant: str) -> None:
         raise ParameterError(f"variant must be one of {VARIANTS}, got {variant!r}")
 
 
-def _blocks(n_frames: int, size: int) -> list:
-    return [slice(start, min(start + size, n_frames)) for start in range(0, n_frames, size)]
-
-
 def _yaw_rotate(cos_a, sin_a, x, z):
     """x and z components of vectors turned about +y by the angle of (cos, sin).
 
-    The one yaw rotation of the module: callers pass the components of any
-    memory layout (rows of component-major arrays, or ``v[..., 0]`` / ``v[..., 2]``),
-    numpy or torch.
+    The yaw rotation of the numpy / torch code of this module (the compiled
+    loops of :mod:`._hml263_kernel` spell out the same two expressions):
+    callers pass the components of any memory layout, numpy or torch.
     """
     return cos_a * x + sin_a * z, cos_a * z - sin_a * x
 
 
-# The forward pipeline works on component-major arrays ``(3, J, T)``: x, y and
-# z of every joint are contiguous rows over time, so that bone gathers copy
-# whole rows and every rotation is a few whole-array multiply-adds.
+# The forward pipeline keeps positions component-major, ``(3, 22, T)``: x, y
+# and z of every joint are contiguous rows over time, for the whole-row numpy
+# steps (floor, heading) and the frame loops of the compiled kernels.
 
 
 def _validate_positions(joints, *, check_up_axis: bool) -> np.ndarray:
-    """Validate ``(T, J, 3)`` input and return it component-major, ``(3, 22, T)`` float64."""
+    """Validate ``(T, J, 3)`` input (metres, y-up, J >= 22) and return it as a float array."""
     positions = valid_joints(joints, min_joints=HML_NUM_JOINTS, min_frames=2)
     frame0 = positions[0].astype(np.float64)
     thigh, shin = frame0[5] - frame0[2], frame0[8] - frame0[5]
@@ -180,60 +165,52 @@ def _validate_positions(joints, *, check_up_axis: bool) -> np.ndarray:
             f"implausible bone lengths: right leg (hip-knee-ankle) is {right_leg:.3g} m on frame 0, "
             f"expected about 0.8 m; joints must be in metres, joint order SMPL (pelvis, left hip, right hip, ...)"
         )
-    components = np.ascontiguousarray(positions[:, :HML_NUM_JOINTS].transpose(2, 1, 0), dtype=np.float64)
+    if positions.dtype not in _KERNEL_DTYPES:
+        # float16, non-native byte order: float64 holds every value exactly.
+        positions = positions.astype(np.float64)
     if check_up_axis:
-        spine = components[:, 12] - components[:, 0]
+        spine = positions[:, 12].astype(np.float64) - positions[:, 0]
         with np.errstate(invalid="ignore", divide="ignore"):
             # A zero-length spine is reported by the bone check of _retarget.
-            mean_spine = (spine / np.sqrt((spine * spine).sum(axis=0))).mean(axis=1)
+            mean_spine = (spine / np.sqrt((spine * spine).sum(axis=1, keepdims=True))).mean(axis=0)
         if abs(mean_spine[2]) > 0.8 and abs(mean_spine[1]) < 0.3:
             raise ParameterError(
                 "joints look z-up (the pelvis-to-neck direction points along z in most frames); "
                 "expected y-up: convert with joints[..., [0, 2, 1]] * [1, 1, -1] (or pass "
                 "check_up_axis=False for a clip that really lies on the floor)"
             )
-    return components
+    return positions
 
 
-def _swings(directions: np.ndarray):
-    """Swing quaternions ``(w, x, y, z)``, each ``(21, b)``, of unit bone directions ``(3, 21, b)``.
+def _encode_bones(positions, joints, facing, root_rot, cos_a, sin_a, ik_parent, threshold, features) -> None:
+    """Foot contacts, IK rotations (6D), RIC positions and local velocities into ``features (T - 1, 263)``.
 
-    Each bone's swing takes its rest direction u onto its direction v:
-    ``(1 + u.v, u x v) / sqrt(2 (1 + u.v))``.
+    ``positions (3, 22, T)`` in the world frame; the bone directions are those
+    of the input ``joints (T, J, 3)`` turned by ``facing`` (cos, sin);
+    ``root_rot (T, 4)`` with its yaw ``cos_a, sin_a``.  A bone's local
+    rotation is ``conj(parent) * swing``: the parent is the swing of the bone
+    before it, or the root rotation (``ik_parent < 0``).  A foot joint is in
+    contact when its squared step to the next frame is below ``threshold``.
     """
-    # Every rest direction is an axis s * e_a, so u.v and the components of
-    # u x v are single (signed) components of v: one gather, one multiply.
-    parts = directions[_SWING_AXES, _SWING_BONES] * _SWING_SIGNS
-    sw = 1.0 + parts[0]
-    scale = 1.0 / np.sqrt(2.0 * np.maximum(sw, 1e-12))
-    sw = sw * scale
-    sx, sy, sz = parts[1:] * scale
-    opposite = sw < 1e-6
-    if opposite.any():
-        # A bone pointing exactly against its rest direction: any half turn.
-        rest = np.broadcast_to(T2M_RAW_OFFSETS[1:, None, :], opposite.shape + (3,))[opposite]
-        sw[opposite], sx[opposite], sy[opposite], sz[opposite] = qbetween(
-            rest, directions.transpose(1, 2, 0)[opposite]
-        ).T
-    return sw, sx, sy, sz
-
-
-def _local_rotations_6d(directions: np.ndarray, root_rot: np.ndarray, ik_parent: np.ndarray):
-    """IK rotations of the 21 bones in 6D: six components, each ``(21, b)``.
-
-    ``directions (3, 21, b)``; a bone's local rotation is ``conj(parent) * swing``,
-    where the parent is the swing of the bone before it, or the root rotation
-    ``root_rot (b, 4)`` (``ik_parent < 0``).
-    """
-    swing = _swings(directions)
-    index = np.maximum(ik_parent, 1) - 1
-    from_root = ik_parent < 0
-    parent = []
-    for swing_component, root_component in zip(swing, root_rot.T):
-        component = swing_component[index]
-        component[from_root] = root_component
-        parent.append(component)
-    return cont6d_parts(qmul_conj_parts(parent, swing))
+    kernels = _hml263_kernel.compiled()
+    overrides = np.empty((0, 6))
+    opposite = np.empty((16, 2), dtype=np.intp)
+    arguments = (positions, joints, T2M_PARENTS, np.array(facing), root_rot, cos_a, sin_a, ik_parent, _SWING_AXES,
+                 _SWING_SIGNS, _FEET, threshold)
+    found = kernels.encode(*arguments, overrides, features, _CHANNEL_STARTS, opposite)
+    if found:
+        # Bones exactly against their rest direction (rare): any half turn, then once more with those swings.
+        if found > len(opposite):
+            opposite = np.empty((found, 2), dtype=np.intp)
+            kernels.encode(*arguments, overrides, features, _CHANNEL_STARTS, opposite)
+        frames, bones = opposite[:found].T
+        bone_directions = np.empty((found, 3))
+        one_frame = np.empty((3, HML_NUM_JOINTS - 1, 1))
+        for row, (frame, bone) in enumerate(zip(frames, bones)):
+            kernels.directions(joints, T2M_PARENTS, facing[0], facing[1], frame, frame + 1, one_frame)
+            bone_directions[row] = one_frame[:, bone, 0]
+        overrides = np.column_stack([frames, bones, qbetween(T2M_RAW_OFFSETS[1:][bones], bone_directions)])
+        kernels.encode(*arguments, overrides, features, _CHANNEL_STARTS, opposite)
 
 
 def _heading(positions: np.ndarray, *, swap_hips: bool, smooth: bool) -> np.ndarray:
@@ -266,41 +243,34 @@ def _heading(positions: np.ndarray, *, swap_hips: bool, smooth: bool) -> np.ndar
     return forward
 
 
-def _raise_short_bone(lengths: np.ndarray, first_frame: int) -> None:
-    short = ~(lengths >= _MIN_BONE_LENGTH_M)
-    frame = int(np.flatnonzero(short.any(axis=0))[0])
-    joint = int(np.flatnonzero(short[:, frame])[0]) + 1
+def _raise_short_bone(joints: np.ndarray) -> None:
+    bones = joints[:, 1:HML_NUM_JOINTS].astype(np.float64) - joints[:, T2M_PARENTS[1:]]
+    short = ~(np.sqrt((bones * bones).sum(axis=2)) >= _MIN_BONE_LENGTH_M)
+    frame = int(np.flatnonzero(short.any(axis=1))[0])
+    joint = int(np.flatnonzero(short[frame])[0]) + 1
     parent = int(T2M_PARENTS[joint])
     raise ParameterError(
         f"joint {joint} ({SMPL_JOINT_NAMES[joint]}) coincides with its parent {parent} "
-        f"({SMPL_JOINT_NAMES[parent]}) on frame {first_frame + frame}: a bone shorter than "
+        f"({SMPL_JOINT_NAMES[parent]}) on frame {frame}: a bone shorter than "
         f"{_MIN_BONE_LENGTH_M:g} m has no direction; expected distinct joint positions"
     )
 
 
-def _retarget(positions: np.ndarray):
+def _retarget(joints: np.ndarray) -> np.ndarray:
     """Keep every bone direction, take the target skeleton's bone lengths.
 
-    ``positions (3, 22, T)`` -> new positions ``(3, 22, T)`` and unit bone
-    directions ``(3, 21, T)``.  Equivalent to the reference's
-    ``uniform_skeleton`` (IK on the source, then FK with the target offsets),
-    whose rotations cancel out exactly.
+    ``joints (T, J, 3)`` -> positions ``(3, 22, T)`` float64, component-major
+    (x, y and z of every joint are contiguous rows over time).  Equivalent to
+    the reference's ``uniform_skeleton`` (IK on the source, then FK with the
+    target offsets), whose rotations cancel out exactly.
     """
-    out = np.empty_like(positions)
-    directions = np.empty((3, HML_NUM_JOINTS - 1, positions.shape[2]))
-    for block in _blocks(positions.shape[2], _FORWARD_BLOCK_FRAMES):
-        chunk = positions[:, :, block]
-        bones = chunk[:, 1:] - chunk[:, T2M_PARENTS[1:]]
-        lengths = np.sqrt((bones * bones).sum(axis=0))
-        if not (lengths >= _MIN_BONE_LENGTH_M).all():
-            _raise_short_bone(lengths, block.start)
-        if block.start == 0:
-            root_scale = _TARGET_LEG / lengths[_LEG_BONES, 0].sum()
-        np.divide(bones, lengths, out=directions[:, :, block])
-        # Each joint = scaled root + the sum of the bones on its path from the root.
-        joints = _BONE_PATHS @ (directions[:, :, block] * HML_TARGET_BONE_LENGTHS[1:, None])
-        np.add(joints, chunk[:, :1] * root_scale, out=out[:, :, block])
-    return out, directions
+    positions = np.empty((3, HML_NUM_JOINTS, len(joints)))
+    shortest = _hml263_kernel.compiled().retarget(
+        joints, T2M_PARENTS, HML_TARGET_BONE_LENGTHS, _LEG_BONES, _TARGET_LEG, positions
+    )
+    if not shortest >= _MIN_BONE_LENGTH_M:
+        _raise_short_bone(joints)
+    return positions
 
 
 def _contacts(xp, x, y, z, threshold: float):
@@ -341,13 +311,14 @@ def foot_contacts(positions, *, threshold: float = 0.002):
     return xp.astype(_feet_contacts(xp, positions, threshold), positions.dtype)
 
 
-def _canonicalize(positions: np.ndarray, *, fixed: bool):
+def _canonicalize(joints: np.ndarray, *, fixed: bool):
     """Steps 1-4: retarget, floor, frame-0 root at x = z = 0, frame 0 facing +Z.
 
-    ``positions (3, 22, T)`` -> positions ``(3, 22, T)`` and unit bone
-    directions ``(3, 21, T)``.
+    ``joints (T, J, 3)`` -> positions ``(3, 22, T)`` and the (cos, sin) of the
+    turn that makes frame 0 face +Z (the bone directions of ``joints`` turned
+    by it are the canonical ones).
     """
-    positions, directions = _retarget(positions)
+    positions = _retarget(joints)
     positions[1] -= positions[1].min()
     positions[0] -= positions[0, 0, 0]
     positions[2] -= positions[2, 0, 0]
@@ -358,10 +329,8 @@ def _canonicalize(positions: np.ndarray, *, fixed: bool):
         # heading, and the IK with the smoothed, swapped one.
         face_direction = _heading(positions[:, :, :1], swap_hips=False, smooth=False)[0]
     cos_a, sin_a = _yaw_cos_sin(_yaw_between(face_direction[None])[0])
-    # Whole rows: a scalar turn is a few passes over contiguous memory, faster than in blocks.
-    for array in (positions, directions):
-        array[0], array[2] = _yaw_rotate(cos_a, sin_a, array[0], array[2])
-    return positions, directions
+    _hml263_kernel.compiled().turn(positions, cos_a, sin_a)
+    return positions, (cos_a, sin_a)
 
 
 def canonical_positions(joints, *, variant: str = "humanml3d", check_up_axis: bool = True) -> np.ndarray:
@@ -435,15 +404,13 @@ def joints_to_hml263(
     (119, 22, 3)
     """
     _check_variant(variant)
+    threshold = valid_positive(feet_threshold, name="feet_threshold")
     fixed = variant == "fixed"
     # ``positions`` (3, 22, T) stays in the world frame (after canonicalisation).
-    positions, directions = _canonicalize(_validate_positions(joints, check_up_axis=check_up_axis), fixed=fixed)
+    joints = _validate_positions(joints, check_up_axis=check_up_axis)
+    positions, facing = _canonicalize(joints, fixed=fixed)
     n_out = positions.shape[2] - 1
     features = np.empty((n_out, HML263_DIM), dtype=np.float32)
-    # The feet rows (3, 4, T, 1): frames on axis -2 as _contacts expects, and contiguous.
-    feet = positions[:, _FEET, :, None]
-    features[:, FOOT_CONTACTS] = _contacts(NUMPY, feet[0], feet[1], feet[2], feet_threshold)[..., 0].T
-
     heading = _heading(positions, swap_hips=not fixed, smooth=True)
     root_rot = _yaw_between(heading)
     root_rot[0] = (1.0, 0.0, 0.0, 0.0)
@@ -462,31 +429,12 @@ def joints_to_hml263(
     features[:, ROOT_LINEAR_VELOCITY.start + 1] = velocity_z
     features[:, ROOT_HEIGHT.start] = positions[1, 0, :-1]
 
-    ik_parent = _IK_PARENT_FIXED if fixed else _IK_PARENT_REFERENCE
-    for block in _blocks(n_out, _FORWARD_BLOCK_FRAMES):
-        _encode_block(positions, directions, root_rot[block], cos_a[block], sin_a[block], ik_parent,
-                      block, features[block])
+    _encode_bones(positions, joints, facing, root_rot, cos_a, sin_a,
+                  _IK_PARENT_FIXED if fixed else _IK_PARENT_REFERENCE, threshold, features)
     if not np.isfinite(features.sum()):
         frame = int(np.flatnonzero(~np.isfinite(features).all(axis=1))[0])
         raise ParameterError(f"joints_to_hml263 produced non-finite features from frame {frame}: degenerate input")
     return features
-
-
-def _encode_block(positions, directions, root_rot, cos_a, sin_a, ik_parent, block, features) -> None:
-    """Rotations, RIC positions and local velocities of the frames ``block`` into ``features (b, 263)``."""
-    n = features.shape[0]
-    rotations = features[:, ROTATIONS_6D].reshape(n, HML_NUM_JOINTS - 1, 6)
-    for index, component in enumerate(_local_rotations_6d(directions[:, :, block], root_rot, ik_parent)):
-        rotations[:, :, index] = component.T
-    here = positions[:, :, block]
-    # RIC: root-relative in x and z, then turned into the heading frame.
-    ric = features[:, RIC_POSITIONS].reshape(n, HML_NUM_JOINTS - 1, 3)
-    ric_x, ric_z = _yaw_rotate(cos_a, sin_a, here[0, 1:] - here[0, :1], here[2, 1:] - here[2, :1])
-    ric[:, :, 0], ric[:, :, 1], ric[:, :, 2] = ric_x.T, here[1, 1:].T, ric_z.T
-    step = positions[:, :, block.start + 1 : block.stop + 1] - here
-    velocity = features[:, LOCAL_VELOCITIES].reshape(n, HML_NUM_JOINTS, 3)
-    velocity_x, velocity_z = _yaw_rotate(cos_a, sin_a, step[0], step[2])
-    velocity[:, :, 0], velocity[:, :, 1], velocity[:, :, 2] = velocity_x.T, step[1].T, velocity_z.T
 
 
 def _yaw_between(heading: np.ndarray) -> np.ndarray:
@@ -546,13 +494,6 @@ def _place_joints(xp, ric, cos_a, sin_a, root):
     """Joints ``(..., T, 22, 3)`` from RIC channels ``(..., T, 63)``, the heading yaw and the root x, y, z."""
     body = xp.stack(_body_coordinates(xp, ric, cos_a, sin_a, root), axis=-1)
     return xp.concat([xp.stack(root, axis=-1)[..., None, :], body], axis=-2)
-
-
-def _place_joints_into(out, ric, cos_a, sin_a, root) -> None:
-    """:func:`_place_joints` for numpy, written straight into ``out (..., T, 22, 3)`` (no stacked temporaries)."""
-    for axis, (root_c, body_c) in enumerate(zip(root, _body_coordinates(NUMPY, ric, cos_a, sin_a, root))):
-        out[..., 0, axis] = root_c
-        out[..., 1:, axis] = body_c
 
 
 def _valid_input(features):
@@ -627,19 +568,12 @@ def hml263_to_joints(features, *, variant: Variant = "humanml3d", lengths=None, 
         joints = _place_joints(xp, data[..., RIC_POSITIONS], cos_a, sin_a, root)
         return masked(xp, joints, valid, trailing=2)
     out_dtype = np.float32 if array.dtype == np.float32 else np.float64
-    n_frames = array.shape[-2]
-    flat_in = array.reshape(-1, n_frames, HML263_DIM)
+    flat_in = array.reshape(-1, array.shape[-2], HML263_DIM)
+    if flat_in.dtype not in _KERNEL_DTYPES:
+        flat_in = flat_in.astype(np.float64)
     joints = np.empty(flat_in.shape[:2] + (HML_NUM_JOINTS, 3), dtype=out_dtype)
-    # In blocks of about _INVERSE_BLOCK_FRAMES frames (whole sequences, or
-    # stretches of one long sequence once its root is known), so that the
-    # float64 temporaries stay small and in cache.
-    sequences = max(1, _INVERSE_BLOCK_FRAMES // n_frames)
-    for start in range(0, len(flat_in), sequences):
-        data = flat_in[start : start + sequences, :, : RIC_POSITIONS.stop].astype(np.float64)
-        _, cos_a, sin_a, root = _recover_root(xp, data[..., : ROOT_HEIGHT.stop], variant)
-        for block in _blocks(n_frames, _INVERSE_BLOCK_FRAMES):
-            _place_joints_into(joints[start : start + sequences, block], data[:, block, RIC_POSITIONS],
-                               cos_a[:, block], sin_a[:, block], tuple(r[:, block] for r in root))
+    _, cos_a, sin_a, (root_x, _, root_z) = _recover_root(xp, flat_in[..., : ROOT_HEIGHT.stop].astype(np.float64), variant)
+    _hml263_kernel.compiled().place_joints(flat_in, cos_a, sin_a, root_x, root_z, RIC_POSITIONS.start, joints)
     joints = joints.reshape(array.shape[:-1] + (HML_NUM_JOINTS, 3))
     return masked(xp, joints, valid, trailing=2)
 
