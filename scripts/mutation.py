@@ -55,6 +55,8 @@ MODULES: dict[str, list[str]] = {
     "features/humanml3d.py": ["tests/test_hml263.py", "tests/test_pinned_features.py", "tests/test_layout_stats.py",
                               "tests/test_pinned_merged.py",
                               "tests/test_features_torch.py", "tests/test_hml263_degenerate.py"],
+    "features/_hml263_kernel.py": ["tests/test_hml263.py", "tests/test_pinned_features.py", "tests/test_pinned_merged.py",
+                                   "tests/test_hml263_degenerate.py"],
     "audio/beats.py": ["tests/test_dance_beats.py", "tests/test_pinned_beats.py", "tests/test_hostile_values.py",
                        "tests/test_pinned_merged.py"],
     "features/stillness.py": ["tests/test_hostile_eval.py", "tests/test_dance_beats.py", "tests/test_pinned_beats.py",
@@ -76,6 +78,10 @@ MODULES: dict[str, list[str]] = {
     "mcm/layers.py": ["tests/test_mcm_model.py", "tests/test_pinned_model.py"],
     "mcm/model.py": ["tests/test_mcm_model.py", "tests/test_pinned_model.py"],
 }
+
+#: Extra environment of a module's runs.  The compiled loops run as plain Python
+#: under NUMBA_DISABLE_JIT (numba cannot compile mutmut's trampolines).
+MODULE_ENV: dict[str, dict[str, str]] = {"features/_hml263_kernel.py": {"NUMBA_DISABLE_JIT": "1"}}
 
 #: mutmut exit codes (mutmut.stats.status_by_exit_code) -> our three outcomes.
 KILLED_STATUSES = {"killed", "timeout", "segfault"}
@@ -146,8 +152,8 @@ def _mutant_names(project: Path, module: str) -> list[str]:
     return sorted(f"{dotted}.{name}" for name in json.loads(out.stdout))
 
 
-def _mutmut(project: Path, *args: str, timeout: float | None = None) -> subprocess.CompletedProcess:
-    env = {**os.environ, **SINGLE_THREAD_ENV, "PYTHONHASHSEED": "0"}
+def _mutmut(project: Path, *args: str, module: str = "", timeout: float | None = None) -> subprocess.CompletedProcess:
+    env = {**os.environ, **SINGLE_THREAD_ENV, "PYTHONHASHSEED": "0", **MODULE_ENV.get(module, {})}
     command = ["nice", "-n", "19", sys.executable, "-m", "mutmut", *args]
     return subprocess.run(command, cwd=project, env=env, capture_output=True, text=True, timeout=timeout)
 
@@ -242,7 +248,7 @@ def run_module(
         chosen = [n for n, m in previous["mutants"].items() if m.get("mutmut_status", m["status"]) not in KILLED_STATUSES]
     started = datetime.datetime.now(datetime.timezone.utc)
     try:
-        finished = _mutmut(project, "run", "--max-children", "1", *chosen, timeout=timeout)
+        finished = _mutmut(project, "run", "--max-children", "1", *chosen, module=module, timeout=timeout)
         log = finished.stdout[-4000:] + finished.stderr[-4000:]
     except subprocess.TimeoutExpired:
         log = f"mutmut run stopped after {timeout} s; unfinished mutants are reported as not checked"
