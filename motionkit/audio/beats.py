@@ -41,7 +41,8 @@ def music_beats(
     sr : float
         Sample rate of ``audio`` (Hz).  The signal is resampled (librosa's
         default resampler) to ``512 * fps`` Hz, the rate at which the
-        references load the music, unless it is already at that rate.
+        references load the music, unless it is already at that rate (within
+        2**-20 Hz, about 1e-6 Hz).
     fps : float
         Motion frame rate; one onset frame (hop 512) per motion frame.
     variant : {"bailando", "fact"}
@@ -95,7 +96,8 @@ def music_beats(
 
 
 def _track_beats(librosa, signal, sr, target_sr, variant, start_bpm):
-    if abs(sr - target_sr) > 1e-6:
+    # Rates within 2**-20 Hz count as equal; a power of two, so the bound is exact near any audio rate.
+    if abs(sr - target_sr) > 2.0**-20:
         signal = librosa.resample(signal, orig_sr=sr, target_sr=target_sr)
     if variant == "bailando":
         _, percussive = librosa.effects.hpss(signal)
