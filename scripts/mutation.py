@@ -56,7 +56,7 @@ MODULES: dict[str, list[str]] = {
                               "tests/test_pinned_merged.py",
                               "tests/test_features_torch.py", "tests/test_hml263_degenerate.py"],
     "audio/beats.py": ["tests/test_dance_beats.py", "tests/test_pinned_beats.py", "tests/test_hostile_values.py",
-                       "tests/test_pinned_merged.py"],
+                       "tests/test_pinned_merged.py", "tests/test_pinned_audio.py"],
     "features/stillness.py": ["tests/test_hostile_eval.py", "tests/test_dance_beats.py", "tests/test_pinned_beats.py",
                               "tests/test_pinned_merged.py", "tests/test_hostile_values.py"],
     "features/mirror.py": ["tests/test_mirror.py"],

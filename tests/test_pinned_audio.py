@@ -3,17 +3,32 @@
 The expectations are librosa called the way the reference code calls it (each test names the file), not
 motionkit's code.  The inputs are built so that the value pinned moves when one argument of that call moves:
 
+- seeded white noise has no beat, so the tracked beats rest on the tempo prior, the tracker's ``sr`` (the
+  frame rate that turns the prior into frames) and the tightness; each test checks that its input separates
+  the reference's argument from a nearby one (on librosa 0.11, the version motionkit is tested with);
 - tone bursts just below the Nyquist frequency lie above the pass band of librosa's resampler (soxr HQ), so
   resampling removes them; whether the audio was resampled then decides which rhythm is tracked.
 """
 
 from __future__ import annotations
 
+import warnings
+
 import librosa
 import numpy as np
 import pytest
 
+from motionkit import ParameterError
+from motionkit.aist_names import aist_music_tempo
 from motionkit.audio import music_beats
+
+SR = 512 * 60  # the references' loading rate at 60 fps (hop 512)
+#: librosa 0.11 is the version on which the inputs below were chosen to separate the argument values.
+LIBROSA_0_11 = librosa.__version__.startswith("0.11.")
+
+
+def _noise(seed: int, seconds: float) -> np.ndarray:
+    return (0.1 * np.random.default_rng(seed).standard_normal(int(seconds * SR))).astype(np.float32)
 
 
 def _fact_reference(audio: np.ndarray, sr: float, **beat_track) -> np.ndarray:
@@ -21,6 +36,38 @@ def _fact_reference(audio: np.ndarray, sr: float, **beat_track) -> np.ndarray:
     ``beat_track(onset_envelope=envelope, sr=SR, hop_length=512, start_bpm=..., tightness=100)``."""
     envelope = librosa.onset.onset_strength(y=audio, sr=sr)
     return librosa.beat.beat_track(onset_envelope=envelope, sr=sr, hop_length=512, **beat_track)[1]
+
+
+# --- the tracker's arguments -------------------------------------------------------------------
+
+def test_fact_beats_without_a_prior_use_librosas_default_120_bpm():
+    audio = _noise(57, 4.0)
+    # start_bpm left out: librosa's default (120), the default music_beats documents for "fact"
+    expected = _fact_reference(audio, SR, tightness=100)
+    np.testing.assert_array_equal(music_beats(audio, sr=SR, variant="fact"), expected)
+    if LIBROSA_0_11:  # the input is one on which the prior's value matters
+        assert not np.array_equal(expected, _fact_reference(audio, SR, start_bpm=121.0, tightness=100))
+
+
+def test_fact_beats_track_with_facts_tightness_100():
+    audio = _noise(59, 4.0)
+    tempo = aist_music_tempo("mLH4")  # 120 BPM
+    expected = _fact_reference(audio, SR, start_bpm=tempo, tightness=100)
+    np.testing.assert_array_equal(music_beats(audio, sr=SR, variant="fact", start_bpm=tempo), expected)
+    if LIBROSA_0_11:
+        assert not np.array_equal(expected, _fact_reference(audio, SR, start_bpm=tempo, tightness=101))
+
+
+def test_bailando_beats_track_at_the_loading_rate():
+    # Bailando extractor.py: hpss(audio), onset_strength(percussive, aggregate=np.median, sr=sr),
+    # beat_track(onset_envelope=onset_env, sr=sr) with sr = 30720, the rate _prepro_aistpp.py loads at.
+    audio = _noise(3, 3.0)
+    _, percussive = librosa.effects.hpss(audio)
+    envelope = librosa.onset.onset_strength(y=percussive, aggregate=np.median, sr=SR)
+    expected = librosa.beat.beat_track(onset_envelope=envelope, sr=SR)[1]
+    np.testing.assert_array_equal(music_beats(audio, sr=SR, fps=60), expected)
+    if LIBROSA_0_11:  # at librosa's default 22050 Hz the 120-BPM prior is another number of frames
+        assert not np.array_equal(expected, librosa.beat.beat_track(onset_envelope=envelope)[1])
 
 
 # --- resampling --------------------------------------------------------------------------------
@@ -70,3 +117,23 @@ def test_audio_at_another_rate_is_resampled_as_librosa_load_does(sr):
     beats = music_beats(audio, sr=sr, fps=FPS, variant="fact", start_bpm=120.0)
     np.testing.assert_array_equal(beats, expected)
     assert np.median(np.diff(beats)) == 10  # the swells' rhythm: the bursts are gone
+
+
+# --- input checks ------------------------------------------------------------------------------
+
+def test_signalling_nan_is_refused_without_a_warning():
+    audio = np.zeros(2048)
+    audio.view(np.uint64)[7] = 0x7FF0000000000001  # a signalling NaN: its float32 cast raises "invalid"
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the cast's invalid-value flag is handled, not warned about
+        with pytest.raises(ParameterError,
+                           match=r"^audio contains NaN or inf samples \(or samples beyond the float32 range\)$"):
+            music_beats(audio, sr=SR)
+
+
+def test_librosa_refusals_are_reported_as_untrackable_audio():
+    # librosa's tempo estimator autocorrelates 8 s of onset frames: below 1/8 frame per second that is no
+    # frame at all, and librosa refuses (win_length)
+    audio = _noise(0, 0.2)
+    with pytest.raises(ParameterError, match=r"^cannot track beats in this audio \(.+\)$"):
+        music_beats(audio, sr=512 * 0.1, fps=0.1, variant="fact")
