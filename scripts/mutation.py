@@ -58,7 +58,7 @@ MODULES: dict[str, list[str]] = {
     "features/_hml263_kernel.py": ["tests/test_hml263.py", "tests/test_pinned_features.py", "tests/test_pinned_merged.py",
                                    "tests/test_hml263_degenerate.py"],
     "audio/beats.py": ["tests/test_dance_beats.py", "tests/test_pinned_beats.py", "tests/test_hostile_values.py",
-                       "tests/test_pinned_merged.py"],
+                       "tests/test_pinned_merged.py", "tests/test_pinned_audio.py"],
     "features/stillness.py": ["tests/test_hostile_eval.py", "tests/test_dance_beats.py", "tests/test_pinned_beats.py",
                               "tests/test_pinned_merged.py", "tests/test_hostile_values.py"],
     "features/mirror.py": ["tests/test_mirror.py"],
