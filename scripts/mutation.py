@@ -55,7 +55,8 @@ MODULES: dict[str, list[str]] = {
     "features/humanml3d.py": ["tests/test_hml263.py", "tests/test_pinned_features.py", "tests/test_layout_stats.py",
                               "tests/test_pinned_merged.py",
                               "tests/test_features_torch.py", "tests/test_hml263_degenerate.py"],
-    "features/_hml263_kernel.py": ["tests/test_hml263.py", "tests/test_pinned_features.py", "tests/test_pinned_merged.py",
+    # Not the music-beat pins of test_pinned_merged.py: librosa's own numba code fails under NUMBA_DISABLE_JIT.
+    "features/_hml263_kernel.py": ["tests/test_hml263.py", "tests/test_pinned_features.py",
                                    "tests/test_hml263_degenerate.py"],
     "audio/beats.py": ["tests/test_dance_beats.py", "tests/test_pinned_beats.py", "tests/test_hostile_values.py",
                        "tests/test_pinned_merged.py", "tests/test_pinned_audio.py"],
