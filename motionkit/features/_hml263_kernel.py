@@ -26,12 +26,12 @@ import numpy as np
 _BLOCK_FRAMES = 64
 
 
-def _bone(joints, frame, joint, parent):
-    """x, y, z (float64) and length of the bone parent -> joint on ``frame`` of ``joints (T, J, 3)``."""
-    x = np.float64(joints[frame, joint, 0]) - np.float64(joints[frame, parent, 0])
-    y = np.float64(joints[frame, joint, 1]) - np.float64(joints[frame, parent, 1])
-    z = np.float64(joints[frame, joint, 2]) - np.float64(joints[frame, parent, 2])
-    return x, y, z, np.sqrt(x * x + y * y + z * z)
+def _load_block(joints, start, stop, block):
+    """``block[axis, joint, i] = joints[start + i, joint, axis]`` in float64: contiguous rows over frames."""
+    for frame in range(start, stop):
+        for joint in range(block.shape[1]):
+            for axis in range(3):
+                block[axis, joint, frame - start] = np.float64(joints[frame, joint, axis])
 
 
 def retarget(joints, parents, target_lengths, leg_bones, target_leg, out):
@@ -44,25 +44,43 @@ def retarget(joints, parents, target_lengths, leg_bones, target_leg, out):
     the shortest bone length (a zero-length bone has no direction and gives
     non-finite positions; the caller checks).
     """
-    n_frames, n_joints = out.shape[2], out.shape[1]
-    # The frame-0 leg length: a sum of two, exact in either order.
-    leg = _bone(joints, 0, leg_bones[0] + 1, parents[leg_bones[0] + 1])[3]
-    root_scale = target_leg / (leg + _bone(joints, 0, leg_bones[1] + 1, parents[leg_bones[1] + 1])[3])
-    shortest = np.inf
-    path = np.zeros((n_joints, 3))  # path[0] stays +0.0: sums start there, as a product with a path matrix would
-    for frame in range(n_frames):
+    n_joints, n_frames = out.shape[1], out.shape[2]
+    block = np.empty((3, n_joints, _BLOCK_FRAMES))
+    # path[:, 0] stays +0.0: the sums start there, as a product with a 0/1 path matrix would.
+    path = np.zeros((3, n_joints, _BLOCK_FRAMES))
+    lengths = np.empty(_BLOCK_FRAMES)
+    root_scale, shortest = 0.0, np.inf
+    for start in range(0, n_frames, _BLOCK_FRAMES):
+        n = min(_BLOCK_FRAMES, n_frames - start)
+        _load_block(joints, start, start + n, block)
+        if start == 0:
+            # The frame-0 leg length: a sum of two, exact in either order.
+            legs = [np.sqrt(_squared_bone(block, bone + 1, parents[bone + 1], 0)) for bone in leg_bones]
+            root_scale = target_leg / (legs[0] + legs[1])
         for axis in range(3):
-            out[axis, 0, frame] = path[0, axis] + np.float64(joints[frame, 0, axis]) * root_scale
+            for i in range(n):
+                out[axis, 0, start + i] = path[axis, 0, i] + block[axis, 0, i] * root_scale
         for joint in range(1, n_joints):
-            parent = parents[joint]
-            x, y, z, length = _bone(joints, frame, joint, parent)
-            if not length >= shortest:
-                shortest = length
-            direction = (x / length, y / length, z / length)
+            parent, target = parents[joint], target_lengths[joint]
+            for i in range(n):
+                lengths[i] = np.sqrt(_squared_bone(block, joint, parent, i))
             for axis in range(3):
-                path[joint, axis] = path[parent, axis] + direction[axis] * target_lengths[joint]
-                out[axis, joint, frame] = path[joint, axis] + np.float64(joints[frame, 0, axis]) * root_scale
+                for i in range(n):
+                    direction = (block[axis, joint, i] - block[axis, parent, i]) / lengths[i]
+                    path[axis, joint, i] = path[axis, parent, i] + direction * target
+                    out[axis, joint, start + i] = path[axis, joint, i] + block[axis, 0, i] * root_scale
+            for i in range(n):
+                if not lengths[i] >= shortest:
+                    shortest = lengths[i]
     return shortest
+
+
+def _squared_bone(block, joint, parent, i):
+    """Squared length of the bone parent -> joint of frame ``i`` of a block ``(3, J, n)``."""
+    x = block[0, joint, i] - block[0, parent, i]
+    y = block[1, joint, i] - block[1, parent, i]
+    z = block[2, joint, i] - block[2, parent, i]
+    return x * x + y * y + z * z
 
 
 def directions(joints, parents, cos, sin, start, stop, out):
@@ -72,13 +90,19 @@ def directions(joints, parents, cos, sin, start, stop, out):
     by (cos, sin) is ``cos x + sin z, cos z - sin x``, the facing rotation of
     frame 0 that :func:`turn` applies to the positions.
     """
-    for frame in range(start, stop):
-        for joint in range(1, out.shape[1] + 1):
-            x, y, z, length = _bone(joints, frame, joint, parents[joint])
-            x, y, z = x / length, y / length, z / length
-            out[0, joint - 1, frame - start] = cos * x + sin * z
-            out[1, joint - 1, frame - start] = y
-            out[2, joint - 1, frame - start] = cos * z - sin * x
+    n = stop - start
+    block = np.empty((3, out.shape[1] + 1, n))
+    _load_block(joints, start, stop, block)
+    for joint in range(1, out.shape[1] + 1):
+        parent = parents[joint]
+        for i in range(n):
+            length = np.sqrt(_squared_bone(block, joint, parent, i))
+            x = (block[0, joint, i] - block[0, parent, i]) / length
+            y = (block[1, joint, i] - block[1, parent, i]) / length
+            z = (block[2, joint, i] - block[2, parent, i]) / length
+            out[0, joint - 1, i] = cos * x + sin * z
+            out[1, joint - 1, i] = y
+            out[2, joint - 1, i] = cos * z - sin * x
 
 
 def turn(rows, cos, sin):
@@ -260,6 +284,6 @@ def compiled() -> Kernels:
             return numba.njit(nogil=True, error_model="numpy")(function)
 
     # The helpers compile inline into their callers (plain Python under NUMBA_DISABLE_JIT).
-    for helper in (_bone, _swing_block, _rotations_block, _turned_block, directions):
+    for helper in (_load_block, _squared_bone, _swing_block, _rotations_block, _turned_block, directions):
         numba.extending.register_jitable(helper)
     return Kernels(jit(retarget), jit(turn), jit(directions), jit(encode), jit(place_joints))
