@@ -15,6 +15,11 @@ test reaches which function, then runs, for every mutant, only the tests that
 reach the mutated function, one mutant at a time (``--max-children 1``), under
 ``nice -n 19`` with one BLAS / OpenMP / torch thread.
 
+Functions that only run in worker processes (``motionkit.parallel.map_jobs``)
+are credited to the tests that start the workers by the pytest plugin
+``scripts/mutmut_worker_hits.py``; without it mutmut's stats run never sees
+them and reports their mutants as "no tests".
+
 Results are stored per module in ``<workdir>/results/<module>.json``; the
 report (``--report``, default ``<workdir>/mutation_report.md``) lists, per
 module, the mutants, killed (a failing test, a timeout or a crash), equivalent
@@ -45,7 +50,7 @@ MCM_ROOT = Path("models/mcm")
 MODULES: dict[str, list[str]] = {
     "features/layout.py": ["tests/test_layout_stats.py", "tests/test_hml263.py", "tests/test_pinned_features.py",
                            "tests/test_pinned_merged.py"],
-    "features/batch.py": ["tests/test_pinned_batch.py"],
+    "features/batch.py": ["tests/test_pinned_batch.py", "tests/test_pinned_round3_batch.py"],
     "features/resample.py": ["tests/test_resample.py", "tests/test_pinned_resample.py", "tests/test_pinned_merged.py",
                              "tests/test_features_torch.py"],
     "features/kinetic.py": ["tests/test_dance_features.py", "tests/test_pinned_features.py"],
@@ -124,7 +129,9 @@ def _prepare(module: str, workdir: Path) -> Path:
         f"source_paths = {source}",
         "only_mutate = " + "\n    ".join(only),
         "pytest_add_cli_args_test_selection = " + "\n    ".join(tests),
-        "pytest_add_cli_args = -p no:cacheprovider -q",
+        # One argument per line: mutmut passes a one-line value to pytest as a single argument.
+        # mutmut_worker_hits credits tests with what their worker processes run (see that file).
+        "pytest_add_cli_args = " + "\n    ".join(["-p", "no:cacheprovider", "-p", "mutmut_worker_hits", "-q"]),
         "use_git_change_detection = false",
         "",
     ]
@@ -147,7 +154,10 @@ def _mutant_names(project: Path, module: str) -> list[str]:
 
 
 def _mutmut(project: Path, *args: str, timeout: float | None = None) -> subprocess.CompletedProcess:
-    env = {**os.environ, **SINGLE_THREAD_ENV, "PYTHONHASHSEED": "0"}
+    # The copy's scripts/ folder holds the pytest plugin named in the [mutmut] section.
+    scripts = next(p / "scripts" for p in (project, *project.parents) if (p / "scripts" / "mutmut_worker_hits.py").is_file())
+    path = os.pathsep.join(filter(None, [str(scripts), os.environ.get("PYTHONPATH")]))
+    env = {**os.environ, **SINGLE_THREAD_ENV, "PYTHONHASHSEED": "0", "PYTHONPATH": path}
     command = ["nice", "-n", "19", sys.executable, "-m", "mutmut", *args]
     return subprocess.run(command, cwd=project, env=env, capture_output=True, text=True, timeout=timeout)
 
