@@ -63,14 +63,19 @@ MODULES: dict[str, list[str]] = {
     "audio/beats.py": ["tests/test_dance_beats.py", "tests/test_pinned_beats.py", "tests/test_hostile_values.py",
                        "tests/test_pinned_merged.py"],
     "features/stillness.py": ["tests/test_hostile_eval.py", "tests/test_dance_beats.py", "tests/test_pinned_beats.py",
-                              "tests/test_pinned_merged.py", "tests/test_hostile_values.py"],
+                              "tests/test_pinned_merged.py", "tests/test_hostile_values.py",
+                              "tests/test_pinned_round3_metrics.py"],
     "features/mirror.py": ["tests/test_mirror.py"],
     "metrics/bas.py": ["tests/test_dance_beats.py", "tests/test_pinned_metrics.py", "tests/test_hostile_values.py",
-                       "tests/test_pinned_merged.py"],
-    "metrics/diversity.py": ["tests/test_dance_fid.py", "tests/test_t2m_metrics.py", "tests/test_pinned_metrics.py"],
-    "metrics/fid.py": ["tests/test_dance_fid.py", "tests/test_t2m_metrics.py", "tests/test_pinned_metrics.py"],
-    "metrics/pfc.py": ["tests/test_dance_pfc.py", "tests/test_pinned_metrics.py"],
-    "metrics/t2m.py": ["tests/test_t2m_metrics.py", "tests/test_pinned_metrics.py"],
+                       "tests/test_pinned_merged.py", "tests/test_pinned_round3_metrics.py"],
+    "metrics/diversity.py": ["tests/test_dance_fid.py", "tests/test_t2m_metrics.py", "tests/test_pinned_metrics.py",
+                             "tests/test_pinned_round3_metrics.py"],
+    "metrics/fid.py": ["tests/test_dance_fid.py", "tests/test_t2m_metrics.py", "tests/test_pinned_metrics.py",
+                       "tests/test_pinned_round3_metrics.py"],
+    "metrics/pfc.py": ["tests/test_dance_pfc.py", "tests/test_pinned_metrics.py",
+                       "tests/test_pinned_round3_metrics.py"],
+    "metrics/t2m.py": ["tests/test_t2m_metrics.py", "tests/test_pinned_metrics.py",
+                       "tests/test_pinned_round3_metrics.py"],
     "body/rest.py": ["tests/test_body_fk.py", "tests/test_body_model_files.py"],
     "body/kinematics.py": ["tests/test_body_fk.py", "tests/test_pinned_body.py"],
     "body/model_files.py": ["tests/test_body_model_files.py", "tests/test_pinned_body.py", "tests/test_hostile_io.py",
@@ -155,7 +160,8 @@ def _mutant_names(project: Path, module: str) -> list[str]:
 
 def _mutmut(project: Path, *args: str, timeout: float | None = None) -> subprocess.CompletedProcess:
     # The copy's scripts/ folder holds the pytest plugin named in the [mutmut] section.
-    scripts = next(p / "scripts" for p in (project, *project.parents) if (p / "scripts" / "mutmut_worker_hits.py").is_file())
+    scripts = next(p / "scripts" for p in (project, *project.parents)
+                   if (p / "scripts" / "mutmut_worker_hits.py").is_file())
     path = os.pathsep.join(filter(None, [str(scripts), os.environ.get("PYTHONPATH")]))
     env = {**os.environ, **SINGLE_THREAD_ENV, "PYTHONHASHSEED": "0", "PYTHONPATH": path}
     command = ["nice", "-n", "19", sys.executable, "-m", "mutmut", *args]
