@@ -71,6 +71,10 @@ def test_mean_std_skips_nan_sequences_with_a_warning(rng):
         mean_std([good, bad], skip_nan=False)
     with pytest.raises(ParameterError, match=r"\(T, 263\)"):
         mean_std([np.zeros((4, 262))])
+    # Not numbers (np.isnan once raised TypeError on them).
+    for dtype in (object, "U3", "M8[s]", np.complex128):
+        with pytest.raises(ParameterError, match=r"^sequence 0 must hold real numbers, got dtype "):
+            mean_std([np.zeros((4, 263), dtype=dtype)])
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         with pytest.raises(ParameterError, match="at least one"):

@@ -86,3 +86,11 @@ def test_frame_rate_ratio_out_of_range(rates):
         resample(np.zeros((4, 3)), *rates)
     with pytest.raises(ParameterError, match="src_fps / dst_fps"):
         resampled_length(4, *rates)
+
+
+@pytest.mark.parametrize("n_frames", [float("nan"), float("inf"), 4.0, 0, -3, True])
+def test_resampled_length_takes_a_frame_count(n_frames):
+    # NaN and inf once escaped as ValueError / OverflowError from int() (hypothesis 6.70 found NaN).
+    with pytest.raises(ParameterError, match=r"^n_frames must be an integer >= 1, got "):
+        resampled_length(n_frames, 20, 60)
+    assert resampled_length(np.int64(4), 20, 60) == 10

@@ -671,6 +671,8 @@ def mean_std(feature_arrays, *, skip_nan: bool = True):
         array = np.asarray(array)
         if array.ndim != 2 or array.shape[1] != HML263_DIM or array.shape[0] == 0:
             raise ParameterError(f"sequence {index} must have shape (T, {HML263_DIM}) with T >= 1, got {array.shape}")
+        if array.dtype.kind not in "biuf":  # strings, objects, dates, complex: not features
+            raise ParameterError(f"sequence {index} must hold real numbers, got dtype {array.dtype}")
         if np.isnan(array).any():
             if not skip_nan:
                 raise ParameterError(f"sequence {index} contains NaN")

@@ -21,7 +21,7 @@ import numpy as np
 
 from .._array_api import asarray_like, namespace, take, valid_tensor
 from ..exceptions import ParameterError
-from ..util import valid_finite, valid_fps
+from ..util import valid_finite, valid_fps, valid_int
 
 METHODS = ("auto", "linear", "stride", "linspace")
 Method = Literal["auto", "linear", "stride", "linspace"]
@@ -49,6 +49,9 @@ def _valid_rates(src_fps, dst_fps) -> tuple[float, float]:
 
 def resampled_length(n_frames: int, src_fps: float, dst_fps: float) -> int:
     """Number of frames :func:`resample` returns with ``method="linear"``."""
+    # A count of input frames (resample refuses an empty input); int() of NaN or inf would
+    # escape as ValueError / OverflowError.
+    n_frames = valid_int(n_frames, name="n_frames", minimum=1)
     src_fps, dst_fps = _valid_rates(src_fps, dst_fps)
     ratio = _exact_ratio(src_fps, dst_fps)
     if abs(float(ratio) - src_fps / dst_fps) < 1e-9:
