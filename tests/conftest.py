@@ -54,6 +54,32 @@ def test_data_dir() -> Path:
     return TEST_DATA_DIR
 
 
+@pytest.fixture(scope="session")
+def t2m_r_precision_reference() -> np.ndarray:
+    """``r_precision`` of ``t2m/metrics_reference.npz`` as the reference gives it with this numpy.
+
+    Text 41 (row 9 of the second batch of 32) is exactly as far from motion 40 as from its own
+    motion 41 (``motion[40] = motion[41]``), and no motion is nearer.  Which of two equal distances
+    ``np.argsort`` (the reference's unstable default sort) puts first is numpy's implementation
+    detail: numpy 2.4, with which the stored numbers were made, puts 41 first (a hit at k = 1);
+    numpy 1.24 puts 40 first, and the reference then counts one top-1 hit fewer.  The tie is
+    ranked here by the reference's own recipe (``utils/metrics.py``: ``-2 a.b^T + |a|^2 + |b|^2``,
+    ``np.argsort(dist, axis=1)``), never by motionkit's code, and the stored top-1 is moved by that
+    one hit of 96 when this numpy orders it the other way.
+    """
+    with np.load(TEST_DATA_DIR / "t2m" / "metrics_reference.npz") as data:
+        text = data["text"].astype(np.float64)[32:64]
+        motion = data["motion"].astype(np.float64)[32:64]
+        expected = data["r_precision"].copy()
+    dist = np.sqrt(-2 * np.dot(text, motion.T) + np.sum(np.square(text), axis=1, keepdims=True)
+                   + np.sum(np.square(motion), axis=1))
+    row, own, twin = 9, 9, 8
+    assert dist[row, own] == dist[row, twin] and dist[row].min() == dist[row, own]  # the tie, as described
+    if np.argsort(dist, axis=1)[row, 0] != own:
+        expected[0] = (round(expected[0] * 96) - 1) / 96  # hits / samples, as r_precision divides
+    return expected
+
+
 # Hypothesis profiles of the property-based fuzz suite (tests/test_fuzz_api.py):
 # "ci" (default, short) and "thorough" (pytest --hypothesis-profile=thorough).
 # Registered here because the hypothesis plugin loads the requested profile

@@ -73,9 +73,18 @@ def test_static_and_near_static_predictions_score_zero_and_are_flagged(still_fol
         assert all(row["bas"] < 0.01 for row in rows if row["id"] != "dancing")
 
 
+def _runner_with_stderr_apart() -> CliRunner:
+    # click >= 8.2 always keeps stderr apart (and has no mix_stderr); before, it is mixed in by default.
+    try:
+        return CliRunner(mix_stderr=False)
+    except TypeError:
+        return CliRunner()
+
+
 def test_the_terminal_is_told_about_still_predictions(still_folders):
     pred, music = still_folders
-    out = CliRunner().invoke(cli, ["eval", "--pred", str(pred), "--music", str(music), "--metric", "bas"])
+    out = _runner_with_stderr_apart().invoke(cli, ["eval", "--pred", str(pred), "--music", str(music),
+                                                   "--metric", "bas"])
     assert out.exit_code == 0, out.output
     assert "warning: 2 of 3 predictions barely move" in out.stderr
     assert "static_predictions" in out.stdout  # and in the info block

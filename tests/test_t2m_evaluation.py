@@ -44,13 +44,13 @@ def embeddings(rng):
     }
 
 
-def test_unshuffled_file_matches_reference_values(ref, tmp_path):
+def test_unshuffled_file_matches_reference_values(ref, tmp_path, t2m_r_precision_reference):
     path = tmp_path / "emb.npz"
     np.savez(path, text=ref["text"], motion=ref["motion"], gt_motion=ref["gt_motion"])
     result = evaluate_embeddings(path, metrics=["r_precision", "matching_score", "fid"], shuffle=False)
     summary = result["summary"]
     got = [summary[f"r_precision_top{k}"] for k in (1, 2, 3)]
-    np.testing.assert_array_equal(got, ref["r_precision"])
+    np.testing.assert_array_equal(got, t2m_r_precision_reference)
     assert summary["matching_score"] == pytest.approx(float(ref["matching_score_all"]), rel=1e-12)
     assert summary["fid"] == pytest.approx(float(ref["fid_gt_motion"]), rel=1e-9)
     assert result["per_sequence"] == []

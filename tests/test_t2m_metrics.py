@@ -30,11 +30,12 @@ def ref(test_data_dir):
 
 
 # ----------------------------------------------------------------- reference parity
-def test_r_precision_matches_reference_loop(ref):
+def test_r_precision_matches_reference_loop(ref, t2m_r_precision_reference):
     # 100 pairs: three full batches of 32, the last 4 pairs dropped; the second
-    # batch holds duplicated motions (exact distance ties).
+    # batch holds duplicated motions (exact distance ties, ordered as
+    # numpy orders them: see the fixture).
     got = r_precision(ref["text"], ref["motion"])
-    np.testing.assert_array_equal(got, ref["r_precision"])
+    np.testing.assert_array_equal(got, t2m_r_precision_reference)
 
 
 def test_r_precision_top5_matches_reference(ref):
