@@ -59,10 +59,11 @@ MODULES: dict[str, list[str]] = {
                           "tests/test_pinned_merged.py", "tests/test_hostile_eval.py", "tests/test_hostile_values.py"],
     "features/humanml3d.py": ["tests/test_hml263.py", "tests/test_pinned_features.py", "tests/test_layout_stats.py",
                               "tests/test_pinned_merged.py",
-                              "tests/test_features_torch.py", "tests/test_hml263_degenerate.py"],
+                              "tests/test_features_torch.py", "tests/test_hml263_degenerate.py",
+                              "tests/test_pinned_round3_hml263.py"],
     # Not the music-beat pins of test_pinned_merged.py: librosa's own numba code fails under NUMBA_DISABLE_JIT.
     "features/_hml263_kernel.py": ["tests/test_hml263.py", "tests/test_pinned_features.py",
-                                   "tests/test_hml263_degenerate.py"],
+                                   "tests/test_hml263_degenerate.py", "tests/test_pinned_round3_hml263.py"],
     "audio/beats.py": ["tests/test_dance_beats.py", "tests/test_pinned_beats.py", "tests/test_hostile_values.py",
                        "tests/test_pinned_merged.py", "tests/test_pinned_audio.py"],
     "features/stillness.py": ["tests/test_hostile_eval.py", "tests/test_dance_beats.py", "tests/test_pinned_beats.py",

@@ -87,3 +87,4 @@ def test_every_float_layout_gives_the_float64_result(humanml3d_dir):
         joints_back = hml263_to_joints(variant)
         assert joints_back.dtype == (np.float32 if variant.dtype == np.float32 else np.float64)
         np.testing.assert_array_equal(joints_back, hml263_to_joints(variant.astype(np.float64)).astype(joints_back.dtype))
+
