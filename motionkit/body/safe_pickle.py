@@ -295,16 +295,17 @@ class _RestrictedUnpickler(pickle._Unpickler):
     pointers; it is checked for every object type allowed to receive state.
     """
 
-    _table = None
     dispatch = dict(pickle._Unpickler.dispatch)
 
     def __init__(self, file, *, allow_object_arrays: bool = False):
         super().__init__(file, encoding="latin1")
         self._allow_object = allow_object_arrays
+        # Built per unpickler (~30 us), not cached on the class: a table cached
+        # at the first load of a process would hide its construction from the
+        # tests (mutmut forks its mutants after that first load).
+        self._table = {**_numpy_globals(), **_BUILTINS}
 
     def find_class(self, module, name):
-        if _RestrictedUnpickler._table is None:
-            _RestrictedUnpickler._table = {**_numpy_globals(), **_BUILTINS}
         # Python-2 names (what fix_imports does in the default find_class;
         # such names never occur in Python-3 pickles, so mapping always is safe).
         if (module, name) in _compat_pickle.NAME_MAPPING:
