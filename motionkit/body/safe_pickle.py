@@ -63,8 +63,7 @@ def _safe_reconstructor(cls, base, state):
     # ever allowed to create our own inert placeholders.
     if isinstance(cls, type) and issubclass(cls, Placeholder):
         obj = cls.__new__(cls)
-        if state is not None:
-            obj.state = state
+        obj.state = state
         return obj
     raise UnsafePickleError(f"refused copyreg._reconstructor for {cls!r}")
 
@@ -225,7 +224,7 @@ def _safe_encode(text, encoding="utf-8", errors="strict"):
     # How protocol-2 pickles from Python 3 store bytes: _codecs.encode(str, "latin1").
     if not isinstance(text, str) or encoding not in ("latin1", "latin-1"):
         raise UnsafePickleError(f"refused _codecs.encode with encoding {encoding!r}")
-    return text.encode("latin1", errors if errors in ("strict",) else "strict")
+    return text.encode("latin1")  # ``errors`` is ignored: always strict
 
 
 _BUILTINS = {
@@ -419,7 +418,9 @@ def _sparse_to_dense(class_name: str, state: dict) -> np.ndarray:
     shape = tuple(int(n) for n in state.get("_shape", state.get("shape", ())))
     if len(shape) != 2:
         raise TypeError(f"sparse matrix without a 2-d shape (state keys {sorted(state)})")
-    fmt = state.get("format") or class_name[:3]
+    # The class decides the layout, as it does for scipy itself (old scipy's
+    # ``format`` attribute was always the first three letters of the class name).
+    fmt = class_name[:3]
     dense = np.zeros(shape)
     if fmt in ("csc", "csr"):
         data = np.asarray(state["data"], dtype=np.float64)
