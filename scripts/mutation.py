@@ -218,24 +218,40 @@ def _equivalents() -> list[dict]:
     return json.loads(EQUIVALENTS_FILE.read_text(encoding="utf-8"))
 
 
-def _explained(module: str, diff: str, equivalents: list[dict]) -> dict | None:
-    """The entry of ``scripts/mutation_equivalents.json`` that explains this mutant, if any."""
+def _function_of(name: str) -> str:
+    """The mutated function of a mutant name (``pkg.mod.x__swing_tables__mutmut_3`` -> ``_swing_tables``)."""
+    return name.rpartition("__mutmut_")[0].rpartition(".")[2].removeprefix("x_")
+
+
+def _explained(module: str, name: str, diff: str, equivalents: list[dict]) -> dict | None:
+    """The entry of ``scripts/mutation_equivalents.json`` that explains this mutant, if any.
+
+    An entry names the changed lines of one mutant (``diff``), or, for code
+    that only runs at import, a whole ``function`` (kind "import-time").
+    """
     changed = _changed_lines(diff)
     for entry in equivalents:
-        if entry["module"] == module and _changed_lines("\n".join(entry["diff"])) == changed:
+        if entry["module"] != module:
+            continue
+        if entry.get("function") == _function_of(name) or (
+            "diff" in entry and _changed_lines("\n".join(entry["diff"])) == changed
+        ):
             return entry
     return None
 
 
 def _classify(result: dict, equivalents: list[dict]) -> None:
     """Mark the mutants that ``scripts/mutation_equivalents.json`` explains (in place)."""
-    for entry in result["mutants"].values():
+    for name, entry in result["mutants"].items():
         status = entry.get("mutmut_status", entry["status"])
         entry["status"] = status
         entry.pop("reason", None)
         if "diff" not in entry:
             continue
-        explained = _explained(result["module"], entry["diff"], equivalents)
+        explained = _explained(result["module"], name, entry["diff"], equivalents)
+        if explained and "function" in explained and status == "survived":
+            # A whole-function rule covers mutants no test reached, never a survivor.
+            continue
         # "import-time": code that runs only while the module is imported,
         # before mutmut switches a mutant on (mutmut reports "no tests", or stops
         # early and leaves them "not checked" when no test reaches any mutant).
