@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from motionkit.features import joints_to_hml263
+from motionkit.features import canonical_positions, joints_to_hml263
 
 
 def _rotation_from_6d(six: np.ndarray) -> np.ndarray:
@@ -44,3 +44,18 @@ def test_the_half_turn_fallback_is_only_taken_for_bones_against_their_rest_direc
     expected = joints_to_hml263(joints)
     monkeypatch.setattr(humanml3d, "qbetween", refuse)
     np.testing.assert_array_equal(joints_to_hml263(joints), expected)
+
+
+def test_foot_contact_is_strictly_below_the_threshold_in_the_features(humanml3d_dir):
+    # A foot joint is in contact on frame t when its squared step to frame t + 1
+    # (in the canonical positions, summed over x, y, z) is *below* the threshold:
+    # a threshold equal to that squared step gives no contact, the next float up does.
+    joints = np.load(humanml3d_dir / "joints" / "000021.npy")[:40]
+    canonical = canonical_positions(joints)
+    frame, column, foot = 10, 1, 10  # left toe (joint 10) is contact column 1
+    dx, dy, dz = canonical[frame + 1, foot] - canonical[frame, foot]
+    squared_step = dx * dx + dy * dy + dz * dz
+    at = joints_to_hml263(joints, feet_threshold=squared_step)
+    above = joints_to_hml263(joints, feet_threshold=np.nextafter(squared_step, np.inf))
+    assert at[frame, 259 + column] == 0.0
+    assert above[frame, 259 + column] == 1.0
