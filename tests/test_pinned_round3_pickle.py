@@ -7,6 +7,7 @@ with ``__reduce__`` stand-ins that write exactly the opcodes a hostile file woul
 
 import _codecs
 import copyreg
+import importlib
 import io
 import pickle
 import re
@@ -24,6 +25,9 @@ from motionkit.body.safe_pickle import to_array
 from motionkit.io import InputFileError
 
 PLAIN = (3, "<", None, None, None, -1, -1, 0)
+#: Where the running numpy's pickles name its internals (numpy 2 moved numpy.core to numpy._core).
+NUMPY2 = int(np.__version__.split(".")[0]) >= 2
+CORE = "numpy._core" if NUMPY2 else "numpy.core"
 NUMERIC_REFUSAL = "expected a numeric array (bool, int, float or complex; object and structured arrays are refused)"
 
 
@@ -36,6 +40,12 @@ def _quiet_loads(blob):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         return pickle.loads(blob)
+
+
+def _plain_unpickler_can_import(*modules):
+    """Skip where the plain unpickler (the reference) cannot import a numpy 2 module name on numpy 1."""
+    if not NUMPY2 and any(module.startswith("numpy._core") for module in modules):
+        pytest.skip("numpy < 2 has no numpy._core, so pickle.loads cannot be the reference for that name")
 
 
 def _renamed(blob: bytes, old: str, new: str) -> bytes:
@@ -53,9 +63,10 @@ ARRAY_MODULES = ["numpy", "numpy.core.numeric", "numpy._core.numeric", "numpy.co
 @pytest.mark.parametrize("reconstruct_module", ["numpy.core.multiarray", "numpy._core.multiarray"])
 @pytest.mark.parametrize("array_module", ARRAY_MODULES)
 def test_arrays_load_under_the_numpy_1_and_2_module_names(reconstruct_module, array_module):
+    _plain_unpickler_can_import(reconstruct_module, array_module)
     value = np.arange(6.0).reshape(2, 3) - 2.5
     blob = pickle.dumps(value, protocol=2)
-    blob = _renamed(blob, "numpy._core.multiarray:_reconstruct", f"{reconstruct_module}:_reconstruct")
+    blob = _renamed(blob, f"{CORE}.multiarray:_reconstruct", f"{reconstruct_module}:_reconstruct")
     blob = _renamed(blob, "numpy:ndarray", f"{array_module}:ndarray")
     blob = _renamed(blob, "numpy:dtype", f"{array_module}:dtype")
     loaded = safe_load_pickle(blob)
@@ -65,9 +76,10 @@ def test_arrays_load_under_the_numpy_1_and_2_module_names(reconstruct_module, ar
 
 @pytest.mark.parametrize("module", ["numpy.core.multiarray", "numpy._core.multiarray"])
 def test_numpy_scalars_load_under_both_module_names(module):
+    _plain_unpickler_can_import(module)
     for value in (np.float64(-2.5), np.int32(7), np.complex64(1 - 2j), np.bool_(True)):
         for protocol in (2, 3):
-            blob = _renamed(pickle.dumps(value, protocol=protocol), "numpy._core.multiarray:scalar", f"{module}:scalar")
+            blob = _renamed(pickle.dumps(value, protocol=protocol), f"{CORE}.multiarray:scalar", f"{module}:scalar")
             loaded = safe_load_pickle(blob)
             assert loaded == _quiet_loads(blob) == value and loaded.dtype == value.dtype
 
@@ -75,12 +87,13 @@ def test_numpy_scalars_load_under_both_module_names(module):
 @pytest.mark.parametrize("module", ["numpy.core.numeric", "numpy._core.numeric"])
 @pytest.mark.parametrize("order", ["C", "F"])
 def test_protocol_5_frombuffer_under_both_module_names(module, order):
-    from numpy._core import numeric
+    _plain_unpickler_can_import(module)
+    numeric = importlib.import_module(f"{CORE}.numeric")
 
     value = np.asarray(np.arange(12.0).reshape(3, 4), order=order)
     raw = value.tobytes(order="A")
     blob = pickle.dumps(_Reduce(numeric._frombuffer, (bytearray(raw), value.dtype, value.shape, order)), protocol=2)
-    blob = _renamed(blob, "numpy._core.numeric:_frombuffer", f"{module}:_frombuffer")
+    blob = _renamed(blob, f"{CORE}.numeric:_frombuffer", f"{module}:_frombuffer")
     np.testing.assert_array_equal(safe_load_pickle(blob), _quiet_loads(blob))
     np.testing.assert_array_equal(safe_load_pickle(blob), value)
     # And what numpy itself writes at protocol 5 (in-band buffers).
@@ -88,6 +101,8 @@ def test_protocol_5_frombuffer_under_both_module_names(module, order):
 
 
 def test_numpy_dtype_classes_give_plain_numeric_dtypes_only():
+    if not hasattr(np, "dtypes"):
+        pytest.skip("numpy.dtypes appeared in numpy 1.25")
     checked = 0
     for name in dir(np.dtypes):
         cls = getattr(np.dtypes, name)
@@ -219,8 +234,9 @@ def test_array_shapes_that_are_refused(shape, message):
 def test_up_to_32_dimensions():
     value = np.arange(2.0).reshape((1,) * 31 + (2,))
     np.testing.assert_array_equal(safe_load_pickle(pickle.dumps(value, protocol=2)), value)
+    # 33 dimensions: forged (numpy < 2 cannot even make such an array; numpy 2 pickles it the same way).
     with _refused("refused array shape with 33 dimensions"):
-        safe_load_pickle(pickle.dumps(value.reshape((1,) * 32 + (2,)), protocol=2))
+        safe_load_pickle(pickle.dumps(array_with_state(np.dtype("f8"), (1,) * 32 + (2,), b"\x00" * 16), protocol=2))
 
 
 def test_reconstruct_arguments():
@@ -243,7 +259,7 @@ def test_reconstruct_arguments():
 
 
 def test_frombuffer_checks():
-    from numpy._core import numeric
+    numeric = importlib.import_module(f"{CORE}.numeric")
 
     with _refused("refused _frombuffer: the buffer does not hold a (2, 3) array of <f8"):
         safe_load_pickle(pickle.dumps(_Reduce(numeric._frombuffer, (b"\x00" * 40, np.dtype("f8"), (2, 3), "C")),
