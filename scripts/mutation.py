@@ -60,7 +60,7 @@ MODULES: dict[str, list[str]] = {
     "features/humanml3d.py": ["tests/test_hml263.py", "tests/test_pinned_features.py", "tests/test_layout_stats.py",
                               "tests/test_pinned_merged.py",
                               "tests/test_features_torch.py", "tests/test_hml263_degenerate.py",
-                              "tests/test_pinned_round3_hml263.py"],
+                              "tests/test_pinned_round3_hml263.py", "tests/test_pinned_round3_hml263_api.py"],
     # Not the music-beat pins of test_pinned_merged.py: librosa's own numba code fails under NUMBA_DISABLE_JIT.
     "features/_hml263_kernel.py": ["tests/test_hml263.py", "tests/test_pinned_features.py",
                                    "tests/test_hml263_degenerate.py", "tests/test_pinned_round3_hml263.py"],
