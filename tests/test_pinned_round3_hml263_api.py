@@ -346,3 +346,51 @@ def test_foot_contacts_of_a_numpy_batch_are_float32_labels():
     assert contacts.dtype == np.float32 and contacts.shape == (2, 3, 4)
     np.testing.assert_array_equal(contacts[0], 1.0)
     np.testing.assert_array_equal(contacts[1], 0.0)
+
+
+# --- frame 0's turn reads frame 0 only --------------------------------------------------------------------------
+
+
+def test_frame_0_is_turned_with_frame_0_alone():
+    # Frame 1 crosses the arms at the collars so that the shoulders' left-right
+    # vector cancels that of the hips: hips + shoulders has no horizontal part
+    # (no facing direction for the correctly ordered heading), while the
+    # reference's IK heading, shoulders minus hips, still has one.  Frame 0, a
+    # T-pose, alone sets the canonical turn, so frame 0 stays the T-pose.
+    lengths = HML_TARGET_BONE_LENGTHS
+    frame1 = _t_pose()
+    cos = (lengths[1] + lengths[2] - lengths[14]) / lengths[13]
+    directions = {13: [-cos, np.sqrt(1.0 - cos * cos), 0.0], 14: [1.0, 0.0, 0.0]}
+    for child in range(13, 22):
+        direction = directions.get(child, T2M_RAW_OFFSETS[child])
+        frame1[child] = frame1[T2M_PARENTS[child]] + np.asarray(direction) * lengths[child]
+    across = frame1[2] - frame1[1] + frame1[17] - frame1[16]
+    assert np.hypot(across[0], across[2]) < 1e-12
+    joints = np.stack([_t_pose(), frame1, _t_pose()])
+    np.testing.assert_allclose(canonical_positions(joints)[0], _on_floor(_t_pose()), atol=1e-12)
+    assert np.isfinite(joints_to_hml263(joints)).all()
+
+
+# --- the last check: non-finite features ------------------------------------------------------------------------
+
+
+@pytest.mark.filterwarnings("ignore:invalid value encountered in divide:RuntimeWarning")
+def test_a_smoothed_heading_that_cancels_out_is_reported_as_non_finite_features(monkeypatch):
+    # A smoothed heading can only vanish by an exact cancellation of the Gaussian
+    # sum, which no clip here produces; the smoothing is patched to give it on
+    # frame 3.  Frame t's root channels use the headings of t and t + 1, so the
+    # first non-finite frame is 2.
+    import motionkit.features.humanml3d as humanml3d
+
+    smooth = humanml3d.gaussian_filter1d
+
+    def cancelling(values, *args, **kwargs):
+        out = smooth(values, *args, **kwargs)
+        if out.shape[-1] == 6:
+            out[:, 3] = 0.0
+        return out
+
+    monkeypatch.setattr(humanml3d, "gaussian_filter1d", cancelling)
+    message = "joints_to_hml263 produced non-finite features from frame 2: degenerate input"
+    with pytest.raises(ParameterError, match=f"^{re.escape(message)}$"):
+        joints_to_hml263(_clip(_t_pose(), 6))
