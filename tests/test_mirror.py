@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from cli.main import cli
+from motionkit_cli.main import cli
 from motionkit.features import hml263_to_joints, joints_to_hml263
 from motionkit.features.mirror import (REFERENCE_HAND_PAIRS, SMPLH_HAND_PAIRS, mirror_caption, mirror_hml263,
                                        mirror_joints)
