@@ -73,7 +73,7 @@ MODULES: dict[str, list[str]] = {
                            "tests/test_pinned_round3_body.py"],
     "body/model_files.py": ["tests/test_body_model_files.py", "tests/test_pinned_body.py", "tests/test_hostile_io.py",
                             "tests/test_hostile_pickle.py", "tests/test_pinned_round3_body.py"],
-    "body/lbs.py": ["tests/test_body_lbs.py"],
+    "body/lbs.py": ["tests/test_body_lbs.py", "tests/test_pinned_round3_body.py"],
     "body/safe_pickle.py": ["tests/test_body_model_files.py", "tests/test_pinned_body.py"],
     "mcm/diffusion.py": ["tests/test_mcm_diffusion.py", "tests/test_pinned_diffusion.py"],
     "mcm/layers.py": ["tests/test_mcm_model.py", "tests/test_pinned_model.py"],
