@@ -578,10 +578,15 @@ def test_pickle_size_limits(tmp_path):
     class Endless(io.RawIOBase):
         """A stream that never ends: only a bounded read returns."""
 
+        consumed = 0
+
         def read(self, size=-1):
             if size is None or size < 0:
                 raise AssertionError("unbounded read of an endless stream")
+            self.consumed += size
             return b"\x80" * size
 
+    stream = Endless()
     with pytest.raises(InputFileError, match=r"^pickle of more than the 64-byte limit"):
-        safe_load_pickle(Endless(), max_bytes=64)
+        safe_load_pickle(stream, max_bytes=64)
+    assert stream.consumed == 65  # one byte past the limit tells that there is more
