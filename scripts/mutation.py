@@ -78,7 +78,7 @@ MODULES: dict[str, list[str]] = {
                             "tests/test_pinned_round3_body.py"],
     "mcm/diffusion.py": ["tests/test_mcm_diffusion.py", "tests/test_pinned_diffusion.py"],
     "mcm/layers.py": ["tests/test_mcm_model.py", "tests/test_pinned_model.py"],
-    "mcm/model.py": ["tests/test_mcm_model.py", "tests/test_pinned_model.py"],
+    "mcm/model.py": ["tests/test_mcm_model.py", "tests/test_pinned_model.py", "tests/test_pinned_round3_mcm.py"],
 }
 
 #: mutmut exit codes (mutmut.stats.status_by_exit_code) -> our three outcomes.
