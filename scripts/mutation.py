@@ -15,6 +15,11 @@ test reaches which function, then runs, for every mutant, only the tests that
 reach the mutated function, one mutant at a time (``--max-children 1``), under
 ``nice -n 19`` with one BLAS / OpenMP / torch thread.
 
+Functions that only run in worker processes (``motionkit.parallel.map_jobs``)
+are credited to the tests that start the workers by the pytest plugin
+``scripts/mutmut_worker_hits.py``; without it mutmut's stats run never sees
+them and reports their mutants as "no tests".
+
 Results are stored per module in ``<workdir>/results/<module>.json``; the
 report (``--report``, default ``<workdir>/mutation_report.md``) lists, per
 module, the mutants, killed (a failing test, a timeout or a crash), equivalent
@@ -45,7 +50,7 @@ MCM_ROOT = Path("models/mcm")
 MODULES: dict[str, list[str]] = {
     "features/layout.py": ["tests/test_layout_stats.py", "tests/test_hml263.py", "tests/test_pinned_features.py",
                            "tests/test_pinned_merged.py"],
-    "features/batch.py": ["tests/test_pinned_batch.py"],
+    "features/batch.py": ["tests/test_pinned_batch.py", "tests/test_pinned_round3_batch.py"],
     "features/resample.py": ["tests/test_resample.py", "tests/test_pinned_resample.py", "tests/test_pinned_merged.py",
                              "tests/test_features_torch.py", "tests/test_pinned_round3_features.py"],
     "features/kinetic.py": ["tests/test_dance_features.py", "tests/test_pinned_features.py",
@@ -56,30 +61,44 @@ MODULES: dict[str, list[str]] = {
                           "tests/test_pinned_round3_features.py"],
     "features/humanml3d.py": ["tests/test_hml263.py", "tests/test_pinned_features.py", "tests/test_layout_stats.py",
                               "tests/test_pinned_merged.py",
-                              "tests/test_features_torch.py", "tests/test_hml263_degenerate.py"],
+                              "tests/test_features_torch.py", "tests/test_hml263_degenerate.py",
+                              "tests/test_pinned_round3_hml263.py"],
+    # Not the music-beat pins of test_pinned_merged.py: librosa's own numba code fails under NUMBA_DISABLE_JIT.
+    "features/_hml263_kernel.py": ["tests/test_hml263.py", "tests/test_pinned_features.py",
+                                   "tests/test_hml263_degenerate.py", "tests/test_pinned_round3_hml263.py"],
     "audio/beats.py": ["tests/test_dance_beats.py", "tests/test_pinned_beats.py", "tests/test_hostile_values.py",
-                       "tests/test_pinned_merged.py"],
+                       "tests/test_pinned_merged.py", "tests/test_pinned_audio.py"],
     "features/stillness.py": ["tests/test_hostile_eval.py", "tests/test_dance_beats.py", "tests/test_pinned_beats.py",
-                              "tests/test_pinned_merged.py", "tests/test_hostile_values.py"],
+                              "tests/test_pinned_merged.py", "tests/test_hostile_values.py",
+                              "tests/test_pinned_round3_metrics.py"],
     "features/mirror.py": ["tests/test_mirror.py", "tests/test_pinned_round3_features.py"],
     "metrics/bas.py": ["tests/test_dance_beats.py", "tests/test_pinned_metrics.py", "tests/test_hostile_values.py",
-                       "tests/test_pinned_merged.py"],
-    "metrics/diversity.py": ["tests/test_dance_fid.py", "tests/test_t2m_metrics.py", "tests/test_pinned_metrics.py"],
-    "metrics/fid.py": ["tests/test_dance_fid.py", "tests/test_t2m_metrics.py", "tests/test_pinned_metrics.py"],
-    "metrics/pfc.py": ["tests/test_dance_pfc.py", "tests/test_pinned_metrics.py"],
-    "metrics/t2m.py": ["tests/test_t2m_metrics.py", "tests/test_pinned_metrics.py"],
+                       "tests/test_pinned_merged.py", "tests/test_pinned_round3_metrics.py"],
+    "metrics/diversity.py": ["tests/test_dance_fid.py", "tests/test_t2m_metrics.py", "tests/test_pinned_metrics.py",
+                             "tests/test_pinned_round3_metrics.py"],
+    "metrics/fid.py": ["tests/test_dance_fid.py", "tests/test_t2m_metrics.py", "tests/test_pinned_metrics.py",
+                       "tests/test_pinned_round3_metrics.py"],
+    "metrics/pfc.py": ["tests/test_dance_pfc.py", "tests/test_pinned_metrics.py",
+                       "tests/test_pinned_round3_metrics.py"],
+    "metrics/t2m.py": ["tests/test_t2m_metrics.py", "tests/test_pinned_metrics.py",
+                       "tests/test_pinned_round3_metrics.py"],
     "body/rest.py": ["tests/test_body_fk.py", "tests/test_body_model_files.py"],
     "body/kinematics.py": ["tests/test_body_fk.py", "tests/test_pinned_body.py",
                            "tests/test_pinned_round3_body.py"],
     "body/model_files.py": ["tests/test_body_model_files.py", "tests/test_pinned_body.py", "tests/test_hostile_io.py",
                             "tests/test_hostile_pickle.py", "tests/test_pinned_round3_body.py"],
     "body/lbs.py": ["tests/test_body_lbs.py", "tests/test_pinned_round3_body.py"],
+    # Not test_fuzz_files.py: about a minute per mutant (the featurisation of its mutated corpus).
     "body/safe_pickle.py": ["tests/test_body_model_files.py", "tests/test_pinned_body.py", "tests/test_hostile_pickle.py",
-                            "tests/test_pinned_round3_body.py"],
+                            "tests/test_pinned_round3_pickle.py"],
     "mcm/diffusion.py": ["tests/test_mcm_diffusion.py", "tests/test_pinned_diffusion.py"],
     "mcm/layers.py": ["tests/test_mcm_model.py", "tests/test_pinned_model.py"],
     "mcm/model.py": ["tests/test_mcm_model.py", "tests/test_pinned_model.py", "tests/test_pinned_round3_mcm.py"],
 }
+
+#: Extra environment of a module's runs.  The compiled loops run as plain Python
+#: under NUMBA_DISABLE_JIT (numba cannot compile mutmut's trampolines).
+MODULE_ENV: dict[str, dict[str, str]] = {"features/_hml263_kernel.py": {"NUMBA_DISABLE_JIT": "1"}}
 
 #: mutmut exit codes (mutmut.stats.status_by_exit_code) -> our three outcomes.
 KILLED_STATUSES = {"killed", "timeout", "segfault"}
@@ -128,7 +147,9 @@ def _prepare(module: str, workdir: Path) -> Path:
         f"source_paths = {source}",
         "only_mutate = " + "\n    ".join(only),
         "pytest_add_cli_args_test_selection = " + "\n    ".join(tests),
-        "pytest_add_cli_args = -p no:cacheprovider -q",
+        # One argument per line: mutmut passes a one-line value to pytest as a single argument.
+        # mutmut_worker_hits credits tests with what their worker processes run (see that file).
+        "pytest_add_cli_args = " + "\n    ".join(["-p", "no:cacheprovider", "-p", "mutmut_worker_hits", "-q"]),
         "use_git_change_detection = false",
         "",
     ]
@@ -150,8 +171,12 @@ def _mutant_names(project: Path, module: str) -> list[str]:
     return sorted(f"{dotted}.{name}" for name in json.loads(out.stdout))
 
 
-def _mutmut(project: Path, *args: str, timeout: float | None = None) -> subprocess.CompletedProcess:
-    env = {**os.environ, **SINGLE_THREAD_ENV, "PYTHONHASHSEED": "0"}
+def _mutmut(project: Path, *args: str, module: str = "", timeout: float | None = None) -> subprocess.CompletedProcess:
+    # The copy's scripts/ folder holds the pytest plugin named in the [mutmut] section.
+    scripts = next(p / "scripts" for p in (project, *project.parents)
+                   if (p / "scripts" / "mutmut_worker_hits.py").is_file())
+    path = os.pathsep.join(filter(None, [str(scripts), os.environ.get("PYTHONPATH")]))
+    env = {**os.environ, **SINGLE_THREAD_ENV, "PYTHONHASHSEED": "0", "PYTHONPATH": path, **MODULE_ENV.get(module, {})}
     command = ["nice", "-n", "19", sys.executable, "-m", "mutmut", *args]
     return subprocess.run(command, cwd=project, env=env, capture_output=True, text=True, timeout=timeout)
 
@@ -196,24 +221,40 @@ def _equivalents() -> list[dict]:
     return json.loads(EQUIVALENTS_FILE.read_text(encoding="utf-8"))
 
 
-def _explained(module: str, diff: str, equivalents: list[dict]) -> dict | None:
-    """The entry of ``scripts/mutation_equivalents.json`` that explains this mutant, if any."""
+def _function_of(name: str) -> str:
+    """The mutated function of a mutant name (``pkg.mod.x__swing_tables__mutmut_3`` -> ``_swing_tables``)."""
+    return name.rpartition("__mutmut_")[0].rpartition(".")[2].removeprefix("x_")
+
+
+def _explained(module: str, name: str, diff: str, equivalents: list[dict]) -> dict | None:
+    """The entry of ``scripts/mutation_equivalents.json`` that explains this mutant, if any.
+
+    An entry names the changed lines of one mutant (``diff``), or, for code
+    that only runs at import, a whole ``function`` (kind "import-time").
+    """
     changed = _changed_lines(diff)
     for entry in equivalents:
-        if entry["module"] == module and _changed_lines("\n".join(entry["diff"])) == changed:
+        if entry["module"] != module:
+            continue
+        if entry.get("function") == _function_of(name) or (
+            "diff" in entry and _changed_lines("\n".join(entry["diff"])) == changed
+        ):
             return entry
     return None
 
 
 def _classify(result: dict, equivalents: list[dict]) -> None:
     """Mark the mutants that ``scripts/mutation_equivalents.json`` explains (in place)."""
-    for entry in result["mutants"].values():
+    for name, entry in result["mutants"].items():
         status = entry.get("mutmut_status", entry["status"])
         entry["status"] = status
         entry.pop("reason", None)
         if "diff" not in entry:
             continue
-        explained = _explained(result["module"], entry["diff"], equivalents)
+        explained = _explained(result["module"], name, entry["diff"], equivalents)
+        if explained and "function" in explained and status == "survived":
+            # A whole-function rule covers mutants no test reached, never a survivor.
+            continue
         # "import-time": code that runs only while the module is imported,
         # before mutmut switches a mutant on (mutmut reports "no tests", or stops
         # early and leaves them "not checked" when no test reaches any mutant).
@@ -246,7 +287,7 @@ def run_module(
         chosen = [n for n, m in previous["mutants"].items() if m.get("mutmut_status", m["status"]) not in KILLED_STATUSES]
     started = datetime.datetime.now(datetime.timezone.utc)
     try:
-        finished = _mutmut(project, "run", "--max-children", "1", *chosen, timeout=timeout)
+        finished = _mutmut(project, "run", "--max-children", "1", *chosen, module=module, timeout=timeout)
         log = finished.stdout[-4000:] + finished.stderr[-4000:]
     except subprocess.TimeoutExpired:
         log = f"mutmut run stopped after {timeout} s; unfinished mutants are reported as not checked"

@@ -63,8 +63,7 @@ def _safe_reconstructor(cls, base, state):
     # ever allowed to create our own inert placeholders.
     if isinstance(cls, type) and issubclass(cls, Placeholder):
         obj = cls.__new__(cls)
-        if state is not None:
-            obj.state = state
+        obj.state = state
         return obj
     raise UnsafePickleError(f"refused copyreg._reconstructor for {cls!r}")
 
@@ -225,7 +224,7 @@ def _safe_encode(text, encoding="utf-8", errors="strict"):
     # How protocol-2 pickles from Python 3 store bytes: _codecs.encode(str, "latin1").
     if not isinstance(text, str) or encoding not in ("latin1", "latin-1"):
         raise UnsafePickleError(f"refused _codecs.encode with encoding {encoding!r}")
-    return text.encode("latin1", errors if errors in ("strict",) else "strict")
+    return text.encode("latin1")  # ``errors`` is ignored: always strict
 
 
 _BUILTINS = {
@@ -295,16 +294,17 @@ class _RestrictedUnpickler(pickle._Unpickler):
     pointers; it is checked for every object type allowed to receive state.
     """
 
-    _table = None
     dispatch = dict(pickle._Unpickler.dispatch)
 
     def __init__(self, file, *, allow_object_arrays: bool = False):
         super().__init__(file, encoding="latin1")
         self._allow_object = allow_object_arrays
+        # Built per unpickler (~30 us), not cached on the class: a table cached
+        # at the first load of a process would hide its construction from the
+        # tests (mutmut forks its mutants after that first load).
+        self._table = {**_numpy_globals(), **_BUILTINS}
 
     def find_class(self, module, name):
-        if _RestrictedUnpickler._table is None:
-            _RestrictedUnpickler._table = {**_numpy_globals(), **_BUILTINS}
         # Python-2 names (what fix_imports does in the default find_class;
         # such names never occur in Python-3 pickles, so mapping always is safe).
         if (module, name) in _compat_pickle.NAME_MAPPING:
@@ -418,7 +418,9 @@ def _sparse_to_dense(class_name: str, state: dict) -> np.ndarray:
     shape = tuple(int(n) for n in state.get("_shape", state.get("shape", ())))
     if len(shape) != 2:
         raise TypeError(f"sparse matrix without a 2-d shape (state keys {sorted(state)})")
-    fmt = state.get("format") or class_name[:3]
+    # The class decides the layout, as it does for scipy itself (old scipy's
+    # ``format`` attribute was always the first three letters of the class name).
+    fmt = class_name[:3]
     dense = np.zeros(shape)
     if fmt in ("csc", "csr"):
         data = np.asarray(state["data"], dtype=np.float64)
