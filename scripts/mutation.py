@@ -90,7 +90,7 @@ MODULES: dict[str, list[str]] = {
     "body/lbs.py": ["tests/test_body_lbs.py", "tests/test_pinned_round3_body.py"],
     # Not test_fuzz_files.py: about a minute per mutant (the featurisation of its mutated corpus).
     "body/safe_pickle.py": ["tests/test_body_model_files.py", "tests/test_pinned_body.py", "tests/test_hostile_pickle.py",
-                            "tests/test_pinned_round3_pickle.py"],
+                            "tests/test_pinned_round3_pickle.py", "tests/test_pinned_round3_body.py"],
     "mcm/diffusion.py": ["tests/test_mcm_diffusion.py", "tests/test_pinned_diffusion.py"],
     "mcm/layers.py": ["tests/test_mcm_model.py", "tests/test_pinned_model.py"],
     "mcm/model.py": ["tests/test_mcm_model.py", "tests/test_pinned_model.py", "tests/test_pinned_round3_mcm.py"],

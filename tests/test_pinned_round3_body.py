@@ -244,3 +244,18 @@ def test_skinning_model_keeps_the_16_smplh_shape_directions(tmp_path, rng):
     skinning = load_skinning_model(path)
     np.testing.assert_array_equal(skinning.shapedirs, model["shapedirs"][:, :, :16])
 
+
+
+def test_sparse_model_arrays_are_converted_to_float64_data_and_int64_indices():
+    # A scipy.sparse state is read from its arrays with numpy's conversions: float index arrays
+    # (whole numbers) are used as integer indices and data written as text is parsed as float64.
+    from motionkit.body.safe_pickle import safe_load_pickle, to_array
+
+    def sparse(name, state):
+        header = b"\x80\x02cscipy.sparse._base\n" + name.encode() + b"\n)R"
+        return to_array(safe_load_pickle(header + pickle.dumps(state, protocol=2)[2:-1] + b"b."))
+
+    csr = {"_shape": (2, 3), "data": ["1.5", "2"], "indices": [2, 0], "indptr": np.array([0.0, 1.0, 2.0])}
+    np.testing.assert_array_equal(sparse("csr_matrix", csr), [[0.0, 0.0, 1.5], [2.0, 0.0, 0.0]])
+    coo = {"_shape": (2, 2), "data": ["3", "4.25"], "row": [1, 0], "col": [0, 1]}
+    np.testing.assert_array_equal(sparse("coo_matrix", coo), [[0.0, 4.25], [3.0, 0.0]])
