@@ -86,8 +86,8 @@ def features() -> None:
 @click.argument("in_dir", type=click.Path(exists=True, file_okay=False))
 @click.argument("out_dir", type=_dir)
 @_variant_option
-@click.option("--feet-threshold", type=float, default=0.002, show_default=True,
-              help="Squared displacement per frame (m^2) below which a foot is in contact.")
+@click.option("--feet-threshold", type=click.FloatRange(min=0.0, min_open=True), default=0.002,
+              show_default=True, help="Squared displacement per frame (m^2) below which a foot is in contact.")
 @click.option("--input-fps", type=float, default=20.0, show_default=True,
               help="Frame rate of the inputs; other rates are resampled to 20 FPS first.")
 @_jobs_option

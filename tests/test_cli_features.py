@@ -78,3 +78,12 @@ def test_console_entry_point_exits_non_zero_on_failures(tmp_path, joints_dir):
     with pytest.raises(SystemExit) as excinfo:
         main(["features", "to-hml263", str(joints_dir), str(tmp_path / "v"), "-j", "1"])
     assert excinfo.value.code == 1
+
+
+@pytest.mark.parametrize("threshold", ["-1", "0"])
+def test_a_threshold_that_is_not_positive_is_a_usage_error_before_any_file(tmp_path, joints_dir, threshold):
+    result = CliRunner().invoke(cli, ["features", "to-hml263", str(joints_dir), str(tmp_path / "vecs"),
+                                      "--feet-threshold", threshold])
+    assert result.exit_code == 2
+    assert f"Invalid value for '--feet-threshold': {float(threshold)} is not in the range x>0.0." in result.output
+    assert not (tmp_path / "vecs").exists()
