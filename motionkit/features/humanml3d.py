@@ -36,7 +36,7 @@ import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
 from ..exceptions import ParameterError
-from .._array_api import NUMPY, masked, namespace, take, valid_frame_mask, valid_tensor
+from .._array_api import masked, namespace, take, valid_frame_mask, valid_tensor
 from ..rotations import qbetween, qinv, qmul_parts
 from ..skeleton import (
     FACE_JOINTS,
@@ -204,12 +204,10 @@ def _encode_bones(positions, joints, facing, root_rot, cos_a, sin_a, ik_parent, 
             opposite = np.empty((found, 2), dtype=np.intp)
             kernels.encode(*arguments, overrides, features, _CHANNEL_STARTS, opposite)
         frames, bones = opposite[:found].T
-        bone_directions = np.empty((found, 3))
-        one_frame = np.empty((3, HML_NUM_JOINTS - 1, 1))
-        for row, (frame, bone) in enumerate(zip(frames, bones)):
-            kernels.directions(joints, T2M_PARENTS, facing[0], facing[1], frame, frame + 1, one_frame)
-            bone_directions[row] = one_frame[:, bone, 0]
-        overrides = np.column_stack([frames, bones, qbetween(T2M_RAW_OFFSETS[1:][bones], bone_directions)])
+        directions = np.empty((3, HML_NUM_JOINTS - 1, len(joints)))
+        kernels.directions(joints, T2M_PARENTS, facing[0], facing[1], 0, len(joints), directions)
+        half_turns = qbetween(T2M_RAW_OFFSETS[1:][bones], directions[:, bones, frames].T)
+        overrides = np.column_stack([frames, bones, half_turns])
         kernels.encode(*arguments, overrides, features, _CHANNEL_STARTS, opposite)
 
 
@@ -572,7 +570,8 @@ def hml263_to_joints(features, *, variant: Variant = "humanml3d", lengths=None, 
     if flat_in.dtype not in _KERNEL_DTYPES:
         flat_in = flat_in.astype(np.float64)
     joints = np.empty(flat_in.shape[:2] + (HML_NUM_JOINTS, 3), dtype=out_dtype)
-    _, cos_a, sin_a, (root_x, _, root_z) = _recover_root(xp, flat_in[..., : ROOT_HEIGHT.stop].astype(np.float64), variant)
+    root_channels = flat_in[..., : ROOT_HEIGHT.stop].astype(np.float64)
+    _, cos_a, sin_a, (root_x, _, root_z) = _recover_root(xp, root_channels, variant)
     _hml263_kernel.compiled().place_joints(flat_in, cos_a, sin_a, root_x, root_z, RIC_POSITIONS.start, joints)
     joints = joints.reshape(array.shape[:-1] + (HML_NUM_JOINTS, 3))
     return masked(xp, joints, valid, trailing=2)
