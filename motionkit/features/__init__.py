@@ -6,13 +6,15 @@ Model repositories import these names; they are the package's contract.
 from .humanml3d import (
     VARIANTS,
     canonical_positions,
+    features_to_joints,
     foot_contacts,
     hml263_to_joints,
+    joints_to_features,
     joints_to_hml263,
     mean_std,
     recover_root,
 )
-from .layout import HML263_DIM, HML263_LAYOUT, split_hml263
+from .layout import HML263_DIM, HML263_LAYOUT, layout, split_features, split_hml263
 from .resample import resample, resampled_length
 from .kinetic import kinetic_features
 from .geometric import geometric_features
@@ -21,6 +23,10 @@ from .beats import aist_music_tempo, kinematic_beats, music_beats
 __all__ = [
     "joints_to_hml263",
     "hml263_to_joints",
+    "joints_to_features",
+    "features_to_joints",
+    "layout",
+    "split_features",
     "mean_std",
     "canonical_positions",
     "recover_root",

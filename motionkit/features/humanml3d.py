@@ -29,8 +29,9 @@ bit-identical to the whole-array numpy formulation they replaced.
 
 from __future__ import annotations
 
+import functools
 import warnings
-from typing import Literal
+from typing import Literal, NamedTuple
 
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
@@ -38,29 +39,11 @@ from scipy.ndimage import gaussian_filter1d
 from ..exceptions import ParameterError
 from .._array_api import masked, namespace, take, valid_frame_mask, valid_tensor
 from ..rotations import qbetween, qinv, qmul_parts
-from ..skeleton import (
-    FACE_JOINTS,
-    HML_NUM_JOINTS,
-    HML_TARGET_BONE_LENGTHS,
-    LEFT_FOOT_JOINTS,
-    LEG_LENGTH_JOINTS,
-    RIGHT_FOOT_JOINTS,
-    SMPL_JOINT_NAMES,
-    T2M_PARENTS,
-    T2M_RAW_OFFSETS,
-)
+from ..skeleton import LEFT_FOOT_JOINTS, RIGHT_FOOT_JOINTS
+from ..skeleton_spec import HML22, SkeletonSpec
 from ..util import valid_features, valid_joints, valid_positive
 from . import _hml263_kernel
-from .layout import (
-    FOOT_CONTACTS,
-    HML263_DIM,
-    LOCAL_VELOCITIES,
-    RIC_POSITIONS,
-    ROOT_HEIGHT,
-    ROOT_LINEAR_VELOCITY,
-    ROOT_ROT_VELOCITY,
-    ROTATIONS_6D,
-)
+from .layout import HML263_DIM, ROOT_HEIGHT, ROOT_LINEAR_VELOCITY, ROOT_ROT_VELOCITY, layout
 
 #: The two variants of the representation.
 #:
@@ -83,19 +66,6 @@ _HEADING_SIGMA_FRAMES = 20.0
 #: Plausible leg length (thigh + shin, metres) of a human; outside this range the
 #: input is almost certainly in other units.
 _LEG_LENGTH_RANGE_M = (0.2, 3.0)
-# Parent index of each bone for the IK rotations; -1 marks "relative to the root
-# rotation".  HumanML3D starts every kinematic chain, the arm chains at spine3
-# (joint 9) included, from the root rotation.
-_IK_PARENT_REFERENCE = np.array(
-    [-1 if (p == 0 or c in (13, 14)) else p for c, p in enumerate(T2M_PARENTS[1:], start=1)]
-)
-_IK_PARENT_FIXED = np.array([-1 if p == 0 else p for p in T2M_PARENTS[1:]])
-_FEET = np.array(LEFT_FOOT_JOINTS + RIGHT_FOOT_JOINTS)
-#: First channels of the blocks the compiled encoder writes.
-_CHANNEL_STARTS = np.array([FOOT_CONTACTS.start, ROTATIONS_6D.start, RIC_POSITIONS.start, LOCAL_VELOCITIES.start])
-#: Bones (index = joint - 1) of the leg whose length sets the root scale, and the target's length of it.
-_LEG_BONES = np.array(LEG_LENGTH_JOINTS) - 1
-_TARGET_LEG = float(HML_TARGET_BONE_LENGTHS[list(LEG_LENGTH_JOINTS)].sum())
 
 
 def _swing_tables(rest: np.ndarray):
@@ -121,11 +91,78 @@ def _swing_tables(rest: np.ndarray):
     return axes, signs
 
 
-_SWING_AXES, _SWING_SIGNS = _swing_tables(T2M_RAW_OFFSETS[1:])
 #: Input dtypes the compiled loops read as they are (native float32 / float64).
 _KERNEL_DTYPES = (np.dtype(np.float32), np.dtype(np.float64))
 #: Shortest bone (m) that still has a direction; real bones are centimetres long.
 _MIN_BONE_LENGTH_M = 1e-6
+
+
+class _Tables(NamedTuple):
+    """What the compiled loops need of one :class:`~motionkit.skeleton_spec.SkeletonSpec`, as kernel arrays."""
+
+    spec: SkeletonSpec
+    parents: np.ndarray
+    raw_offsets: np.ndarray
+    target_lengths: np.ndarray
+    #: Bones (index = joint - 1) of the leg whose length sets the root scale, and the target's length of it.
+    leg_bones: np.ndarray
+    target_leg: float
+    #: Parent of each bone for the IK rotations; -1 marks "relative to the root rotation".
+    ik_reference: np.ndarray
+    ik_fixed: np.ndarray
+    swing_axes: np.ndarray
+    swing_signs: np.ndarray
+    feet: np.ndarray
+    #: First channels of the blocks the compiled encoder writes.
+    channel_starts: np.ndarray
+    #: Shortest bone (in the spec's units) that still has a direction.
+    min_bone: float
+
+
+def _ik_parents(spec: SkeletonSpec):
+    """IK parent joint of every bone, reference and fixed rule.
+
+    The reference (``Skeleton.inverse_kinematics_np``) starts every kinematic
+    chain from the root rotation, also the chains that start at another joint
+    (HumanML3D's arms at spine3, the fingers at the wrists, #119); the fixed
+    rule takes the rotation of the bone into the chain's first joint.
+    """
+    reference = np.empty(spec.n_joints - 1, dtype=np.int64)
+    fixed = np.empty(spec.n_joints - 1, dtype=np.int64)
+    for chain in spec.kinematic_chain:
+        for position, (parent, child) in enumerate(zip(chain[:-1], chain[1:])):
+            reference[child - 1] = -1 if position == 0 else parent
+            fixed[child - 1] = -1 if parent == 0 else parent
+    return reference, fixed
+
+
+@functools.lru_cache(maxsize=16)
+def _tables(spec: SkeletonSpec) -> _Tables:
+    """The kernel tables of ``spec`` (cached per spec object: specs are immutable)."""
+    if spec.target_lengths is None:
+        raise ParameterError(
+            f"skeleton {spec.name!r} has no target skeleton ({spec.target_source}); build one with "
+            f"motionkit.skeleton_spec.with_target(spec, joints_of_that_file)"
+        )
+    lay = layout(spec)
+    target = np.array(spec.target_lengths, dtype=np.float64)
+    axes, signs = _swing_tables(np.array(spec.raw_offsets[1:], dtype=np.float64))
+    return _Tables(
+        spec=spec,
+        parents=np.array(spec.parents, dtype=np.int64),
+        raw_offsets=np.array(spec.raw_offsets, dtype=np.float64),
+        target_lengths=target,
+        leg_bones=np.array(spec.leg_joints) - 1,
+        target_leg=float(target[list(spec.leg_joints)].sum()),
+        ik_reference=_ik_parents(spec)[0],
+        ik_fixed=_ik_parents(spec)[1],
+        swing_axes=axes,
+        swing_signs=signs,
+        feet=np.array(tuple(spec.left_foot) + tuple(spec.right_foot)),
+        channel_starts=np.array([lay["foot_contacts"].start, lay["rotations_6d"].start, lay["ric_positions"].start,
+                                 lay["local_velocities"].start]),
+        min_bone=_MIN_BONE_LENGTH_M / spec.metres_per_unit,
+    )
 
 
 def _check_variant(variant: str) -> None:
@@ -148,28 +185,46 @@ def _yaw_rotate(cos_a, sin_a, x, z):
 # steps (floor, heading) and the frame loops of the compiled kernels.
 
 
-def _validate_positions(joints, *, check_up_axis: bool) -> np.ndarray:
-    """Validate ``(T, J, 3)`` input (metres, y-up, J >= 22) and return it as a float array."""
-    positions = valid_joints(joints, min_joints=HML_NUM_JOINTS, min_frames=2)
-    frame0 = positions[0].astype(np.float64)
-    thigh, shin = frame0[5] - frame0[2], frame0[8] - frame0[5]
-    right_leg = float(np.sqrt(thigh @ thigh) + np.sqrt(shin @ shin))
-    low, high = _LEG_LENGTH_RANGE_M
-    if right_leg > high:
-        raise ParameterError(
-            f"implausible bone lengths: right leg (hip-knee-ankle) is {right_leg:.3g} long on frame 0, "
-            f"expected about 0.8 m; joints must be in metres (centimetres? divide by 100)"
-        )
-    if right_leg < low:
-        raise ParameterError(
-            f"implausible bone lengths: right leg (hip-knee-ankle) is {right_leg:.3g} m on frame 0, "
+def _leg_length_error(spec: SkeletonSpec, leg: float, *, too_long: bool) -> ParameterError:
+    """The implausible-leg message: HumanML3D's exact words for the 22-joint body, the spec's units otherwise."""
+    if spec.units == "m" and tuple(spec.leg_joints) == (5, 8):
+        if too_long:
+            return ParameterError(
+                f"implausible bone lengths: right leg (hip-knee-ankle) is {leg:.3g} long on frame 0, "
+                f"expected about 0.8 m; joints must be in metres (centimetres? divide by 100)"
+            )
+        return ParameterError(
+            f"implausible bone lengths: right leg (hip-knee-ankle) is {leg:.3g} m on frame 0, "
             f"expected about 0.8 m; joints must be in metres, joint order SMPL (pelvis, left hip, right hip, ...)"
         )
+    knee, ankle = spec.leg_joints
+    names = spec.joint_names
+    about = "800 mm" if spec.units == "mm" else "0.8 m"
+    return ParameterError(
+        f"implausible bone lengths: leg ({names[spec.parents[knee]]}-{names[knee]}-{names[ankle]}) is {leg:.3g} "
+        f"{spec.units} on frame 0, expected about {about}; joints of skeleton {spec.name!r} must be in {spec.units}, "
+        f"joint order {', '.join(names[:3])}, ..."
+    )
+
+
+def _validate_positions(joints, *, check_up_axis: bool, spec: SkeletonSpec = HML22) -> np.ndarray:
+    """Validate ``(T, J', 3)`` input (spec units, y-up, J' >= J) and return it as a float array."""
+    positions = valid_joints(joints, min_joints=spec.n_joints, min_frames=2)
+    frame0 = positions[0].astype(np.float64)
+    knee, ankle = spec.leg_joints
+    thigh, shin = frame0[knee] - frame0[spec.parents[knee]], frame0[ankle] - frame0[spec.parents[ankle]]
+    right_leg = float(np.sqrt(thigh @ thigh) + np.sqrt(shin @ shin))
+    low, high = (limit / spec.metres_per_unit for limit in _LEG_LENGTH_RANGE_M)
+    if right_leg > high:
+        raise _leg_length_error(spec, right_leg, too_long=True)
+    if right_leg < low:
+        raise _leg_length_error(spec, right_leg, too_long=False)
     if positions.dtype not in _KERNEL_DTYPES:
         # float16, non-native byte order: float64 holds every value exactly.
         positions = positions.astype(np.float64)
     if check_up_axis:
-        spine = positions[:, 12].astype(np.float64) - positions[:, 0]
+        root, neck = spec.up_joints
+        spine = positions[:, neck].astype(np.float64) - positions[:, root]
         with np.errstate(invalid="ignore", divide="ignore"):
             # A zero-length spine is reported by the bone check of _retarget.
             mean_spine = (spine / np.sqrt((spine * spine).sum(axis=1, keepdims=True))).mean(axis=0)
@@ -182,11 +237,12 @@ def _validate_positions(joints, *, check_up_axis: bool) -> np.ndarray:
     return positions
 
 
-def _encode_bones(positions, joints, facing, root_rot, cos_a, sin_a, ik_parent, threshold, features) -> None:
-    """Foot contacts, IK rotations (6D), RIC positions and local velocities into ``features (T - 1, 263)``.
+def _encode_bones(positions, joints, facing, root_rot, cos_a, sin_a, ik_parent, threshold, features,
+                  tables: _Tables) -> None:
+    """Foot contacts, IK rotations (6D), RIC positions and local velocities into ``features (T - 1, C)``.
 
-    ``positions (3, 22, T)`` in the world frame; the bone directions are those
-    of the input ``joints (T, J, 3)`` turned by ``facing`` (cos, sin);
+    ``positions (3, J, T)`` in the world frame; the bone directions are those
+    of the input ``joints (T, J', 3)`` turned by ``facing`` (cos, sin);
     ``root_rot (T, 4)`` with its yaw ``cos_a, sin_a``.  A bone's local
     rotation is ``conj(parent) * swing``: the parent is the swing of the bone
     before it, or the root rotation (``ik_parent < 0``).  A foot joint is in
@@ -195,33 +251,33 @@ def _encode_bones(positions, joints, facing, root_rot, cos_a, sin_a, ik_parent, 
     kernels = _hml263_kernel.compiled()
     overrides = np.empty((0, 6))
     opposite = np.empty((16, 2), dtype=np.intp)
-    arguments = (positions, joints, T2M_PARENTS, np.array(facing), root_rot, cos_a, sin_a, ik_parent, _SWING_AXES,
-                 _SWING_SIGNS, _FEET, threshold)
-    found = kernels.encode(*arguments, overrides, features, _CHANNEL_STARTS, opposite)
+    arguments = (positions, joints, tables.parents, np.array(facing), root_rot, cos_a, sin_a, ik_parent,
+                 tables.swing_axes, tables.swing_signs, tables.feet, threshold)
+    found = kernels.encode(*arguments, overrides, features, tables.channel_starts, opposite)
     if found:
         # Bones exactly against their rest direction (rare): any half turn, then once more with those swings.
         if found > len(opposite):
             opposite = np.empty((found, 2), dtype=np.intp)
-            kernels.encode(*arguments, overrides, features, _CHANNEL_STARTS, opposite)
+            kernels.encode(*arguments, overrides, features, tables.channel_starts, opposite)
         frames, bones = opposite[:found].T
-        directions = np.empty((3, HML_NUM_JOINTS - 1, len(joints)))
-        kernels.directions(joints, T2M_PARENTS, facing[0], facing[1], 0, len(joints), directions)
-        half_turns = qbetween(T2M_RAW_OFFSETS[1:][bones], directions[:, bones, frames].T)
+        directions = np.empty((3, tables.spec.n_joints - 1, len(joints)))
+        kernels.directions(joints, tables.parents, facing[0], facing[1], 0, len(joints), directions)
+        half_turns = qbetween(tables.raw_offsets[1:][bones], directions[:, bones, frames].T)
         overrides = np.column_stack([frames, bones, half_turns])
-        kernels.encode(*arguments, overrides, features, _CHANNEL_STARTS, opposite)
+        kernels.encode(*arguments, overrides, features, tables.channel_starts, opposite)
 
 
-def _heading(positions: np.ndarray, *, swap_hips: bool, smooth: bool) -> np.ndarray:
-    """Unit forward direction (T, 3) in the xz plane from hips and shoulders of ``(3, 22, T)``."""
-    r_hip, l_hip, r_shoulder, l_shoulder = FACE_JOINTS
+def _heading(positions: np.ndarray, *, swap_hips: bool, smooth: bool, tables: _Tables) -> np.ndarray:
+    """Unit forward direction (T, 3) in the xz plane from hips and shoulders of ``(3, J, T)``."""
+    r_hip, l_hip, r_shoulder, l_shoulder = tables.spec.face_joints
     hips = positions[:, r_hip] - positions[:, l_hip]
     if swap_hips:
         # The reference unpacks the hip indices in the wrong order here.
         hips = -hips
     across = hips + positions[:, r_shoulder] - positions[:, l_shoulder]
     flat = across[0] * across[0] + across[2] * across[2]
-    if not (flat > _MIN_BONE_LENGTH_M**2).all():
-        frame = int(np.flatnonzero(~(flat > _MIN_BONE_LENGTH_M**2))[0])
+    if not (flat > tables.min_bone**2).all():
+        frame = int(np.flatnonzero(~(flat > tables.min_bone**2))[0])
         raise ParameterError(
             f"hips and shoulders (joints {l_hip}, {r_hip}, {l_shoulder}, {r_shoulder}) give no facing "
             f"direction on frame {frame}: their left-right vector is vertical or zero; expected a body "
@@ -241,33 +297,34 @@ def _heading(positions: np.ndarray, *, swap_hips: bool, smooth: bool) -> np.ndar
     return forward
 
 
-def _raise_short_bone(joints: np.ndarray) -> None:
-    bones = joints[:, 1:HML_NUM_JOINTS].astype(np.float64) - joints[:, T2M_PARENTS[1:]]
-    short = ~(np.sqrt((bones * bones).sum(axis=2)) >= _MIN_BONE_LENGTH_M)
+def _raise_short_bone(joints: np.ndarray, tables: _Tables) -> None:
+    spec = tables.spec
+    bones = joints[:, 1:spec.n_joints].astype(np.float64) - joints[:, tables.parents[1:]]
+    short = ~(np.sqrt((bones * bones).sum(axis=2)) >= tables.min_bone)
     frame = int(np.flatnonzero(short.any(axis=1))[0])
     joint = int(np.flatnonzero(short[frame])[0]) + 1
-    parent = int(T2M_PARENTS[joint])
+    parent = int(tables.parents[joint])
     raise ParameterError(
-        f"joint {joint} ({SMPL_JOINT_NAMES[joint]}) coincides with its parent {parent} "
-        f"({SMPL_JOINT_NAMES[parent]}) on frame {frame}: a bone shorter than "
-        f"{_MIN_BONE_LENGTH_M:g} m has no direction; expected distinct joint positions"
+        f"joint {joint} ({spec.joint_names[joint]}) coincides with its parent {parent} "
+        f"({spec.joint_names[parent]}) on frame {frame}: a bone shorter than "
+        f"{tables.min_bone:g} {spec.units} has no direction; expected distinct joint positions"
     )
 
 
-def _retarget(joints: np.ndarray) -> np.ndarray:
+def _retarget(joints: np.ndarray, tables: _Tables) -> np.ndarray:
     """Keep every bone direction, take the target skeleton's bone lengths.
 
-    ``joints (T, J, 3)`` -> positions ``(3, 22, T)`` float64, component-major
+    ``joints (T, J', 3)`` -> positions ``(3, J, T)`` float64, component-major
     (x, y and z of every joint are contiguous rows over time).  Equivalent to
     the reference's ``uniform_skeleton`` (IK on the source, then FK with the
     target offsets), whose rotations cancel out exactly.
     """
-    positions = np.empty((3, HML_NUM_JOINTS, len(joints)))
+    positions = np.empty((3, tables.spec.n_joints, len(joints)))
     shortest = _hml263_kernel.compiled().retarget(
-        joints, T2M_PARENTS, HML_TARGET_BONE_LENGTHS, _LEG_BONES, _TARGET_LEG, positions
+        joints, tables.parents, tables.target_lengths, tables.leg_bones, tables.target_leg, positions
     )
-    if not shortest >= _MIN_BONE_LENGTH_M:
-        _raise_short_bone(joints)
+    if not shortest >= tables.min_bone:
+        _raise_short_bone(joints, tables)
     return positions
 
 
@@ -277,13 +334,13 @@ def _contacts(xp, x, y, z, threshold: float):
     return dx * dx + dy * dy + dz * dz < threshold
 
 
-def _feet_contacts(xp, positions, threshold: float):
+def _feet_contacts(xp, positions, threshold: float, feet=LEFT_FOOT_JOINTS + RIGHT_FOOT_JOINTS):
     """Foot contacts ``(..., T - 1, 4)`` of positions ``(..., T, J, 3)`` in namespace ``xp``."""
-    feet = take(xp, positions, LEFT_FOOT_JOINTS + RIGHT_FOOT_JOINTS, axis=-2)
+    feet = take(xp, positions, feet, axis=-2)
     return _contacts(xp, feet[..., 0], feet[..., 1], feet[..., 2], threshold)
 
 
-def foot_contacts(positions, *, threshold: float = 0.002):
+def foot_contacts(positions, *, threshold: float = 0.002, spec: SkeletonSpec = HML22):
     """Binary foot contacts ``(..., T - 1, 4)``: left ankle, left toe, right ankle, right toe.
 
     A joint is in contact on frame t when its squared displacement to frame
@@ -295,6 +352,9 @@ def foot_contacts(positions, *, threshold: float = 0.002):
     ----------
     positions : np.ndarray or torch.Tensor, shape (..., T, J, 3)
         Joint positions (SMPL order) in metres.
+    spec : SkeletonSpec
+        Whose foot joints (``spec.left_foot + spec.right_foot``); HumanML3D's
+        by default.  Pass ``threshold=spec.contact_threshold`` for its own.
 
     Returns
     -------
@@ -302,37 +362,39 @@ def foot_contacts(positions, *, threshold: float = 0.002):
         0/1 labels; a step function, so no gradient flows through them.
     """
     xp, is_numpy = namespace(positions)
+    feet = tuple(spec.left_foot) + tuple(spec.right_foot)
     if is_numpy:
-        positions = valid_joints(positions, min_joints=max(RIGHT_FOOT_JOINTS) + 1, min_frames=2, batched=True)
-        return xp.astype(_feet_contacts(xp, xp.astype(positions, xp.float64), threshold), xp.float32)
+        positions = valid_joints(positions, min_joints=max(feet) + 1, min_frames=2, batched=True)
+        return xp.astype(_feet_contacts(xp, xp.astype(positions, xp.float64), threshold, feet), xp.float32)
     positions = valid_tensor(positions, name="positions", min_ndim=3, last_dim=3, min_frames=2, frame_axis=-3)
-    return xp.astype(_feet_contacts(xp, positions, threshold), positions.dtype)
+    return xp.astype(_feet_contacts(xp, positions, threshold, feet), positions.dtype)
 
 
-def _canonicalize(joints: np.ndarray, *, fixed: bool):
+def _canonicalize(joints: np.ndarray, *, fixed: bool, tables: _Tables):
     """Steps 1-4: retarget, floor, frame-0 root at x = z = 0, frame 0 facing +Z.
 
-    ``joints (T, J, 3)`` -> positions ``(3, 22, T)`` and the (cos, sin) of the
+    ``joints (T, J', 3)`` -> positions ``(3, J, T)`` and the (cos, sin) of the
     turn that makes frame 0 face +Z (the bone directions of ``joints`` turned
     by it are the canonical ones).
     """
-    positions = _retarget(joints)
+    positions = _retarget(joints, tables)
     positions[1] -= positions[1].min()
     positions[0] -= positions[0, 0, 0]
     positions[2] -= positions[2, 0, 0]
     if fixed:
-        face_direction = _heading(positions, swap_hips=False, smooth=True)[0]
+        face_direction = _heading(positions, swap_hips=False, smooth=True, tables=tables)[0]
     else:
         # The reference turns frame 0 with the *unsmoothed, correctly ordered*
         # heading, and the IK with the smoothed, swapped one.
-        face_direction = _heading(positions[:, :, :1], swap_hips=False, smooth=False)[0]
+        face_direction = _heading(positions[:, :, :1], swap_hips=False, smooth=False, tables=tables)[0]
     cos_a, sin_a = _yaw_cos_sin(_yaw_between(face_direction[None])[0])
     _hml263_kernel.compiled().turn(positions, cos_a, sin_a)
     return positions, (cos_a, sin_a)
 
 
-def canonical_positions(joints, *, variant: str = "humanml3d", check_up_axis: bool = True) -> np.ndarray:
-    """The positions :func:`joints_to_hml263` encodes, before featurisation.
+def canonical_positions(joints, *, variant: str = "humanml3d", check_up_axis: bool = True,
+                        spec: SkeletonSpec = HML22) -> np.ndarray:
+    """The positions :func:`joints_to_hml263` (:func:`joints_to_features`) encodes, before featurisation.
 
     Steps 1-4 of the pipeline: retargeted to the target skeleton, on the
     floor, frame-0 root at x = z = 0, frame 0 facing +Z.  ``hml263_to_joints``
@@ -340,17 +402,20 @@ def canonical_positions(joints, *, variant: str = "humanml3d", check_up_axis: bo
 
     Parameters
     ----------
-    joints : array_like, shape (T, J, 3), J >= 22
+    joints : array_like, shape (T, J', 3), J' >= J of ``spec`` (22)
         As for :func:`joints_to_hml263`.
     variant : {"humanml3d", "fixed"}
+    spec : SkeletonSpec
+        The skeleton (HumanML3D's 22 joints by default).
 
     Returns
     -------
-    np.ndarray, shape (T, 22, 3), float64
+    np.ndarray, shape (T, J, 3), float64
     """
     _check_variant(variant)
-    positions = _validate_positions(joints, check_up_axis=check_up_axis)
-    return _canonicalize(positions, fixed=variant == "fixed")[0].transpose(2, 1, 0)
+    tables = _tables(spec)
+    positions = _validate_positions(joints, check_up_axis=check_up_axis, spec=spec)
+    return _canonicalize(positions, fixed=variant == "fixed", tables=tables)[0].transpose(2, 1, 0)
 
 
 def joints_to_hml263(
@@ -361,6 +426,8 @@ def joints_to_hml263(
     check_up_axis: bool = True,
 ) -> np.ndarray:
     """Joint positions to HumanML3D 263-dim features.
+
+    The 22-joint case of :func:`joints_to_features` (``spec=HML22``).
 
     Parameters
     ----------
@@ -401,15 +468,64 @@ def joints_to_hml263(
     >>> hml263_to_joints(features).shape          # back to positions, one frame fewer
     (119, 22, 3)
     """
+    return _encode(joints, HML22, feet_threshold, variant, check_up_axis, "joints_to_hml263")
+
+
+def joints_to_features(
+    joints,
+    spec: SkeletonSpec = HML22,
+    *,
+    feet_threshold: float | None = None,
+    variant: Variant = "humanml3d",
+    check_up_axis: bool = True,
+) -> np.ndarray:
+    """Joint positions to the HumanML3D-style features of any skeleton.
+
+    Parameters
+    ----------
+    joints : array_like, shape (T, J', 3), J' >= J of ``spec``
+        Joint positions in the spec's units (metres; KIT-ML: millimetres),
+        y-up, in the spec's joint order (the first J joints are used), at the
+        spec's frame rate (HumanML3D 20 FPS, KIT-ML 12.5 FPS).
+    spec : SkeletonSpec
+        :data:`~motionkit.skeleton_spec.HML22` (263 channels),
+        :data:`~motionkit.skeleton_spec.BODY_HANDS52` (623) or KIT-ML's
+        ``with_target(KIT21, joints_03950_gt)`` (251).
+    feet_threshold : float, optional
+        Contact threshold (squared units per frame); ``spec.contact_threshold``
+        by default (0.002 m^2; KIT-ML 0.05 mm^2).
+    variant, check_up_axis
+        As for :func:`joints_to_hml263`.
+
+    Returns
+    -------
+    np.ndarray, shape (T - 1, spec.dim), float32
+        Channels as in :func:`motionkit.features.layout.layout` of ``spec``.
+
+    Examples
+    --------
+    >>> from motionkit.skeleton_spec import BODY_HANDS52
+    >>> from motionkit.synthetic import walking
+    >>> joints = walking(40)                              # (40, 22, 3): a body without hands
+    >>> joints_to_features(joints).shape                  # the 22-joint default: HumanML3D's 263
+    (39, 263)
+    """
+    threshold = spec.contact_threshold if feet_threshold is None else feet_threshold
+    return _encode(joints, spec, threshold, variant, check_up_axis, "joints_to_features")
+
+
+def _encode(joints, spec: SkeletonSpec, feet_threshold, variant, check_up_axis, caller: str) -> np.ndarray:
+    """The encoder of :func:`joints_to_hml263` and :func:`joints_to_features` for one spec."""
     _check_variant(variant)
     threshold = valid_positive(feet_threshold, name="feet_threshold")
+    tables = _tables(spec)
     fixed = variant == "fixed"
-    # ``positions`` (3, 22, T) stays in the world frame (after canonicalisation).
-    joints = _validate_positions(joints, check_up_axis=check_up_axis)
-    positions, facing = _canonicalize(joints, fixed=fixed)
+    # ``positions`` (3, J, T) stays in the world frame (after canonicalisation).
+    joints = _validate_positions(joints, check_up_axis=check_up_axis, spec=spec)
+    positions, facing = _canonicalize(joints, fixed=fixed, tables=tables)
     n_out = positions.shape[2] - 1
-    features = np.empty((n_out, HML263_DIM), dtype=np.float32)
-    heading = _heading(positions, swap_hips=not fixed, smooth=True)
+    features = np.empty((n_out, spec.dim), dtype=np.float32)
+    heading = _heading(positions, swap_hips=not fixed, smooth=True, tables=tables)
     root_rot = _yaw_between(heading)
     root_rot[0] = (1.0, 0.0, 0.0, 0.0)
     heading_change = np.stack(qmul_parts(root_rot[1:].T, qinv(root_rot[:-1]).T), axis=1)
@@ -428,10 +544,10 @@ def joints_to_hml263(
     features[:, ROOT_HEIGHT.start] = positions[1, 0, :-1]
 
     _encode_bones(positions, joints, facing, root_rot, cos_a, sin_a,
-                  _IK_PARENT_FIXED if fixed else _IK_PARENT_REFERENCE, threshold, features)
+                  tables.ik_fixed if fixed else tables.ik_reference, threshold, features, tables)
     if not np.isfinite(features.sum()):
         frame = int(np.flatnonzero(~np.isfinite(features).all(axis=1))[0])
-        raise ParameterError(f"joints_to_hml263 produced non-finite features from frame {frame}: degenerate input")
+        raise ParameterError(f"{caller} produced non-finite features from frame {frame}: degenerate input")
     return features
 
 
@@ -481,39 +597,43 @@ def _recover_root(xp, data, variant: str):
 
 
 def _body_coordinates(xp, ric, cos_a, sin_a, root):
-    """x, y, z ``(..., T, 21)`` of joints 1..21 from RIC channels ``(..., T, 63)``, the heading yaw and the root."""
-    ric = xp.reshape(ric, tuple(ric.shape[:-1]) + (HML_NUM_JOINTS - 1, 3))
+    """x, y, z ``(..., T, J - 1)`` of joints 1.. from RIC channels ``(..., T, 3 (J - 1))``, the yaw and the root."""
+    ric = xp.reshape(ric, tuple(ric.shape[:-1]) + (ric.shape[-1] // 3, 3))
     root_x, _, root_z = root
     turned_x, turned_z = _yaw_rotate(cos_a[..., None], sin_a[..., None], ric[..., 0], ric[..., 2])
     return turned_x + root_x[..., None], ric[..., 1], turned_z + root_z[..., None]
 
 
 def _place_joints(xp, ric, cos_a, sin_a, root):
-    """Joints ``(..., T, 22, 3)`` from RIC channels ``(..., T, 63)``, the heading yaw and the root x, y, z."""
+    """Joints ``(..., T, J, 3)`` from RIC channels ``(..., T, 3 (J - 1))``, the heading yaw and the root x, y, z."""
     body = xp.stack(_body_coordinates(xp, ric, cos_a, sin_a, root), axis=-1)
     return xp.concat([xp.stack(root, axis=-1)[..., None, :], body], axis=-2)
 
 
-def _valid_input(features):
-    """(xp, is_numpy, validated features) of 263-dim input, numpy or tensor."""
+def _valid_input(features, dim: int = HML263_DIM):
+    """(xp, is_numpy, validated features) of ``dim``-channel input, numpy or tensor."""
     xp, is_numpy = namespace(features)
     if is_numpy:
-        return xp, True, valid_features(features, dim=HML263_DIM)
-    return xp, False, valid_tensor(features, name="features", min_ndim=2, last_dim=HML263_DIM)
+        return xp, True, valid_features(features, dim=dim)
+    return xp, False, valid_tensor(features, name="features", min_ndim=2, last_dim=dim)
 
 
-def recover_root(features, *, variant: Variant = "humanml3d", lengths=None, mask=None):
+def recover_root(features, *, variant: Variant = "humanml3d", lengths=None, mask=None, spec: SkeletonSpec = HML22):
     """Root heading and position from 263-dim features (``recover_root_rot_pos``).
 
     Parameters
     ----------
     features : array_like or torch.Tensor, shape (..., T, 263)
         A tensor stays on its device, keeps its dtype and its gradient.
+        ``(..., T, spec.dim)`` for another ``spec`` (the root channels 0:4
+        are the same for every skeleton).
     variant : {"humanml3d", "fixed"}
         The variant the features were made with.
     lengths, mask : optional
         For a padded batch ``(B, T, 263)``: valid frames per sequence ``(B,)``
         or a boolean ``(B, T)`` mask; padded frames of the outputs are 0.
+    spec : SkeletonSpec
+        The skeleton of the features (HumanML3D's 22 joints by default).
 
     Returns
     -------
@@ -525,7 +645,7 @@ def recover_root(features, *, variant: Variant = "humanml3d", lengths=None, mask
         Root position in metres.  float64 for numpy input.
     """
     _check_variant(variant)
-    xp, is_numpy, array = _valid_input(features)
+    xp, is_numpy, array = _valid_input(features, spec.dim)
     data = array[..., : ROOT_HEIGHT.stop]
     data = xp.astype(data, xp.float64) if is_numpy else data
     half_angle, _, _, root = _recover_root(xp, data, variant)
@@ -535,6 +655,8 @@ def recover_root(features, *, variant: Variant = "humanml3d", lengths=None, mask
 
 def hml263_to_joints(features, *, variant: Variant = "humanml3d", lengths=None, mask=None):
     """263-dim features back to joint positions (``recover_from_ric``).
+
+    The 22-joint case of :func:`features_to_joints`.
 
     Parameters
     ----------
@@ -555,55 +677,83 @@ def hml263_to_joints(features, *, variant: Variant = "humanml3d", lengths=None, 
         Joint positions in metres, y-up; numpy: float32 for float32 input
         (computed in float64), else float64; a tensor: the input's dtype.
     """
+    return features_to_joints(features, HML22, variant=variant, lengths=lengths, mask=mask)
+
+
+def features_to_joints(features, spec: SkeletonSpec = HML22, *, variant: Variant = "humanml3d", lengths=None,
+                       mask=None):
+    """Features of any skeleton back to joint positions (``recover_from_ric``).
+
+    Parameters
+    ----------
+    features : array_like or torch.Tensor, shape (..., T, spec.dim)
+        Features of :func:`joints_to_features` (not normalised).  A tensor
+        stays on its device and keeps its dtype and its gradient.
+    spec : SkeletonSpec
+        The skeleton they were made with (its number of joints fixes the
+        layout; the target skeleton is not needed).
+    variant, lengths, mask
+        As for :func:`hml263_to_joints`.
+
+    Returns
+    -------
+    np.ndarray or torch.Tensor, shape (..., T, J, 3)
+        Joint positions in the spec's units, y-up; dtypes as for
+        :func:`hml263_to_joints`.
+    """
     _check_variant(variant)
-    xp, is_numpy, array = _valid_input(features)
+    xp, is_numpy, array = _valid_input(features, spec.dim)
+    ric_slice = layout(spec)["ric_positions"]
+    n_joints = spec.n_joints
     valid = valid_frame_mask(xp, array, lengths=lengths, mask=mask, n_frames=array.shape[-2])
     if not is_numpy:
         # Slice the used channels once: the backward of every slice of the
-        # (B, T, 263) input would otherwise fill a full-size zero gradient.
-        data = array[..., : RIC_POSITIONS.stop]
+        # (B, T, C) input would otherwise fill a full-size zero gradient.
+        data = array[..., : ric_slice.stop]
         _, cos_a, sin_a, root = _recover_root(xp, data[..., : ROOT_HEIGHT.stop], variant)
-        joints = _place_joints(xp, data[..., RIC_POSITIONS], cos_a, sin_a, root)
+        joints = _place_joints(xp, data[..., ric_slice], cos_a, sin_a, root)
         return masked(xp, joints, valid, trailing=2)
     out_dtype = np.float32 if array.dtype == np.float32 else np.float64
-    flat_in = array.reshape(-1, array.shape[-2], HML263_DIM)
+    flat_in = array.reshape(-1, array.shape[-2], spec.dim)
     if flat_in.dtype not in _KERNEL_DTYPES:
         flat_in = flat_in.astype(np.float64)
-    joints = np.empty(flat_in.shape[:2] + (HML_NUM_JOINTS, 3), dtype=out_dtype)
+    joints = np.empty(flat_in.shape[:2] + (n_joints, 3), dtype=out_dtype)
     root_channels = flat_in[..., : ROOT_HEIGHT.stop].astype(np.float64)
     _, cos_a, sin_a, (root_x, _, root_z) = _recover_root(xp, root_channels, variant)
-    _hml263_kernel.compiled().place_joints(flat_in, cos_a, sin_a, root_x, root_z, RIC_POSITIONS.start, joints)
-    joints = joints.reshape(array.shape[:-1] + (HML_NUM_JOINTS, 3))
+    _hml263_kernel.compiled().place_joints(flat_in, cos_a, sin_a, root_x, root_z, ric_slice.start, joints)
+    joints = joints.reshape(array.shape[:-1] + (n_joints, 3))
     return masked(xp, joints, valid, trailing=2)
 
 
-def mean_std(feature_arrays, *, skip_nan: bool = True):
+def mean_std(feature_arrays, *, skip_nan: bool = True, spec: SkeletonSpec = HML22):
     """Dataset statistics in the HumanML3D convention (``cal_mean_variance``).
 
     ``mean`` is the per-channel mean over all frames of all sequences; ``std``
     is the per-channel standard deviation (ddof 0) *replaced by its average
     within each channel group* of :data:`~motionkit.features.layout.HML263_LAYOUT`
-    (which is why the released Std of the binary contacts is one number).
+    (which is why the released Std of the binary contacts is one number);
+    for another skeleton, the groups of ``layout(spec)`` (KIT-ML's own Mean /
+    Std are made by the same script).
 
     Parameters
     ----------
-    feature_arrays : iterable of array_like, each (T_i, 263)
+    feature_arrays : iterable of array_like, each (T_i, 263) (``(T_i, spec.dim)``)
     skip_nan : bool
         Leave out sequences containing NaN (with a warning), as the reference
         does; with ``False`` they raise.
+    spec : SkeletonSpec
+        The skeleton of the features (HumanML3D's 22 joints by default).
 
     Returns
     -------
-    mean, std : np.ndarray, shape (263,)
+    mean, std : np.ndarray, shape (263,) (``(spec.dim,)``)
         In the dtype of the inputs (float32 for HumanML3D files).
     """
-    from .layout import HML263_LAYOUT
-
     kept = []
     for index, array in enumerate(feature_arrays):
         array = np.asarray(array)
-        if array.ndim != 2 or array.shape[1] != HML263_DIM or array.shape[0] == 0:
-            raise ParameterError(f"sequence {index} must have shape (T, {HML263_DIM}) with T >= 1, got {array.shape}")
+        if array.ndim != 2 or array.shape[1] != spec.dim or array.shape[0] == 0:
+            raise ParameterError(f"sequence {index} must have shape (T, {spec.dim}) with T >= 1, got {array.shape}")
         if array.dtype.kind not in "biuf":  # strings, objects, dates, complex: not features
             raise ParameterError(f"sequence {index} must hold real numbers, got dtype {array.dtype}")
         if np.isnan(array).any():
@@ -617,6 +767,6 @@ def mean_std(feature_arrays, *, skip_nan: bool = True):
     data = np.concatenate(kept, axis=0)
     mean = data.mean(axis=0)
     std = data.std(axis=0)
-    for group in HML263_LAYOUT.values():
+    for group in layout(spec).values():
         std[group] = std[group].mean()
     return mean, std

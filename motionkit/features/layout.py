@@ -1,4 +1,4 @@
-"""Named layout of the 263 HumanML3D channels, so nobody slices by magic numbers.
+"""Named layout of the 263 HumanML3D channels (and of any skeleton's), so nobody slices by magic numbers.
 
 For ``J`` joints the representation has ``8 + 9 (J - 1) + 3 J`` channels
 (263 for J = 22), in this order (``motion_representation.ipynb``):
@@ -14,16 +14,21 @@ name                     channels   content
 ``local_velocities``     193:259    22 joints x 3 (m/frame) in the heading frame
 ``foot_contacts``        259:263    left ankle, left toe, right ankle, right toe (0/1)
 =======================  =========  ==================================================
+
+:func:`layout` gives the same seven groups for any
+:class:`~motionkit.skeleton_spec.SkeletonSpec` (KIT-ML 251, body + hands 623).
 """
 
 from __future__ import annotations
 
+import functools
 from types import MappingProxyType
 
 import numpy as np
 
 from ..exceptions import ParameterError
 from ..skeleton import HML_NUM_JOINTS
+from ..skeleton_spec import HML22, SkeletonSpec
 
 HML263_DIM = 8 + 9 * (HML_NUM_JOINTS - 1) + 3 * HML_NUM_JOINTS
 
@@ -82,3 +87,48 @@ def split_hml263(features: np.ndarray) -> dict:
         name: features[..., group].reshape(lead + _GROUP_SHAPES[name])
         for name, group in HML263_LAYOUT.items()
     }
+
+
+@functools.lru_cache(maxsize=16)
+def layout(spec: SkeletonSpec = HML22) -> MappingProxyType:
+    """The seven named channel groups of ``spec``'s features, in order (a read-only mapping of slices).
+
+    For J joints: root 0:4, RIC ``4 : 4 + 3 (J - 1)``, 6D rotations
+    ``6 (J - 1)``, local velocities ``3 J``, 4 foot contacts.  The 22-joint
+    layout is :data:`HML263_LAYOUT` itself.
+
+    >>> from motionkit.skeleton_spec import BODY_HANDS52, KIT21
+    >>> layout(KIT21)["foot_contacts"], layout(BODY_HANDS52)["rotations_6d"]
+    (slice(247, 251, None), slice(157, 463, None))
+    """
+    if spec.n_joints == HML_NUM_JOINTS:
+        return HML263_LAYOUT
+    sizes = {"root_rot_velocity": 1, "root_linear_velocity": 2, "root_height": 1,
+             "ric_positions": 3 * (spec.n_joints - 1), "rotations_6d": 6 * (spec.n_joints - 1),
+             "local_velocities": 3 * spec.n_joints, "foot_contacts": 4}
+    groups, start = {}, 0
+    for name, size in sizes.items():
+        groups[name] = slice(start, start + size)
+        start += size
+    return MappingProxyType(groups)
+
+
+def group_shapes(spec: SkeletonSpec = HML22) -> dict:
+    """Trailing shape of each group of ``spec`` once unpacked by :func:`split_features`."""
+    n = spec.n_joints
+    return {"root_rot_velocity": (), "root_linear_velocity": (2,), "root_height": (),
+            "ric_positions": (n - 1, 3), "rotations_6d": (n - 1, 6), "local_velocities": (n, 3),
+            "foot_contacts": (4,)}
+
+
+def split_features(features, spec: SkeletonSpec = HML22) -> dict:
+    """Unpack ``(..., T, spec.dim)`` features into named arrays (:func:`split_hml263` for any skeleton)."""
+    try:
+        features = np.asarray(features)
+    except (TypeError, ValueError) as error:  # ragged nested lists
+        raise ParameterError(f"features must be an array of shape (..., T, {spec.dim}) ({error})") from None
+    if features.ndim < 2 or features.shape[-1] != spec.dim:
+        raise ParameterError(f"features must have shape (..., T, {spec.dim}), got {features.shape}")
+    lead = features.shape[:-1]
+    shapes = group_shapes(spec)
+    return {name: features[..., group].reshape(lead + shapes[name]) for name, group in layout(spec).items()}
