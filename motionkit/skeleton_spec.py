@@ -251,10 +251,13 @@ BODY_HANDS52 = SkeletonSpec(
     left_right_pairs=HML_LEFT_RIGHT_PAIRS + tuple((22 + k, 37 + k) for k in range(15)),
 )
 
-#: KIT-ML's 21 MMM joints as text-to-motion orders them (the reference names
-#: none; chains ``kit_kinematic_chain``: spine 0-4, right arm 3-5-6-7, left arm
-#: 3-8-9-10, right leg 0-11..15, left leg 0-16..20; text-to-motion's ``fid_r``
-#: is 14, 15).
+#: KIT-ML's 21 MMM joints as text-to-motion orders them.  The reference names
+#: none; the names follow its own labels (``fid_r = [14, 15]`` is the right
+#: foot, so chain 0-11..15 is the right leg and 3-5-6-7 the right arm; chains
+#: ``kit_kinematic_chain``: spine 0-4, arms from 3, legs from 0).  KIT's raw
+#: offsets put joints 5 and 11 at +x while the reference's frame-0 turn (from
+#: ``face_joint_indx = [11, 16, 5, 8]``) puts that side at -x, so the swings of
+#: the hips and shoulders are near half turns: see docs/representation.md.
 KIT_JOINT_NAMES = (
     "root", "torso", "chest", "neck", "head",
     "right_shoulder", "right_elbow", "right_wrist", "left_shoulder", "left_elbow", "left_wrist",

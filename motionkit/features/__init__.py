@@ -14,7 +14,7 @@ from .humanml3d import (
     mean_std,
     recover_root,
 )
-from .layout import HML263_DIM, HML263_LAYOUT, layout, split_features, split_hml263
+from .layout import HML263_DIM, HML263_LAYOUT, body_channels, layout, split_features, split_hml263
 from .resample import resample, resampled_length
 from .kinetic import kinetic_features
 from .geometric import geometric_features
@@ -27,6 +27,7 @@ __all__ = [
     "features_to_joints",
     "layout",
     "split_features",
+    "body_channels",
     "mean_std",
     "canonical_positions",
     "recover_root",

@@ -132,3 +132,30 @@ def split_features(features, spec: SkeletonSpec = HML22) -> dict:
     lead = features.shape[:-1]
     shapes = group_shapes(spec)
     return {name: features[..., group].reshape(lead + shapes[name]) for name, group in layout(spec).items()}
+
+
+def body_channels(spec: SkeletonSpec, n_body: int = HML_NUM_JOINTS) -> np.ndarray:
+    """Channel indices of ``spec``'s features that belong to its first ``n_body`` joints, in layout order.
+
+    The features of the first ``n_body`` joints of a skeleton whose first
+    joints are a body on their own (the 52-joint body + hands starts with
+    HumanML3D's 22): root, RIC and rotations of joints ``1 .. n_body - 1``,
+    velocities of joints ``0 .. n_body - 1``, the foot contacts.  Motion-X's
+    ``transfer_to_body_only_humanml.py`` takes these channels of the 623; the
+    result equals :func:`~motionkit.features.joints_to_hml263` of the body
+    joints bit for bit (the body's features never read the hands).
+
+    >>> from motionkit.skeleton_spec import BODY_HANDS52
+    >>> channels = body_channels(BODY_HANDS52)
+    >>> len(channels), int(channels[67]), int(channels[193]), int(channels[-1])
+    (263, 157, 463, 622)
+    """
+    groups = layout(spec)
+    if not 2 <= n_body <= spec.n_joints:
+        raise ParameterError(f"n_body must lie in [2, {spec.n_joints}], got {n_body}")
+    parts = [np.arange(0, 4),
+             np.arange(groups["ric_positions"].start, groups["ric_positions"].start + 3 * (n_body - 1)),
+             np.arange(groups["rotations_6d"].start, groups["rotations_6d"].start + 6 * (n_body - 1)),
+             np.arange(groups["local_velocities"].start, groups["local_velocities"].start + 3 * n_body),
+             np.arange(groups["foot_contacts"].start, groups["foot_contacts"].stop)]
+    return np.concatenate(parts)
