@@ -12,13 +12,16 @@ from motionkit.io import load_npy, save_npy, save_text
 
 
 def _mirror_array(array: np.ndarray, hands: str) -> np.ndarray:
-    from motionkit.features.mirror import mirror_hml263, mirror_joints
+    from motionkit.features.mirror import mirror_features, mirror_hml263, mirror_joints
 
     if array.ndim == 2 and array.shape[1] == 263:
         return mirror_hml263(array)
+    if array.ndim == 2 and array.shape[1] in (251, 623):
+        # KIT-ML / body + hands features: their skeleton's own left/right pairs (fingers to the same finger).
+        return mirror_features(array)
     if array.ndim == 3 and array.shape[2] == 3 and array.shape[1] >= 22:
         return mirror_joints(array, hands=hands)
-    raise click.ClickException(f"expected (T, J >= 22, 3) joints or (T, 263) features, got {array.shape}")
+    raise click.ClickException(f"expected (T, J >= 22, 3) joints or (T, 263 / 251 / 623) features, got {array.shape}")
 
 
 def _mirror_file(source: Path, target: Path, hands: str) -> None:
@@ -40,7 +43,7 @@ def _mirror_file(source: Path, target: Path, hands: str) -> None:
 @click.option("--fix-hands", is_flag=True, help="Pair finger k with finger k for 52-joint files.")
 @click.option("--overwrite", is_flag=True, help="Redo files that already exist in OUT_DIR.")
 def mirror(in_dir, out_dir, prefix, fix_hands, overwrite) -> None:
-    """Mirror every .npy (joints (T, J, 3) or 263 features) and .txt (captions) of IN_DIR into OUT_DIR.
+    """Mirror every .npy (joints (T, J, 3) or 263 / 251 / 623 features) and .txt (captions) of IN_DIR into OUT_DIR.
 
     Joints: x negated, left/right joints exchanged (HumanML3D's swap_left_right).
     Features: decoded, mirrored and re-encoded (one frame shorter). Captions:

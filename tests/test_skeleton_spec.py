@@ -204,3 +204,22 @@ def test_mean_std_groups_follow_the_spec(amass000021):
     assert split_features(features, BODY_HANDS52)["rotations_6d"].shape == (179, 51, 6)
     with pytest.raises(ParameterError, match=r"\(T, 623\)"):
         mean_std([features[:, :263]], spec=BODY_HANDS52)
+
+
+def test_mirrored_features_decode_to_mirrored_joints_for_every_skeleton(kit_spec, amass000021):
+    from motionkit.features.mirror import mirror_features, mirror_hml263, mirror_spec_joints
+
+    features = joints_to_hml263(amass000021)
+    np.testing.assert_array_equal(mirror_features(features), mirror_hml263(features))
+    for spec, joints in ((kit_spec, kit_from_smpl(amass000021)), (BODY_HANDS52, amass000021)):
+        features = joints_to_features(joints, spec)
+        mirrored = mirror_features(features, spec)
+        np.testing.assert_array_equal(mirror_features(mirrored, spec), features)
+        decoded = features_to_joints(mirrored.astype(np.float64), spec)
+        expected = mirror_spec_joints(features_to_joints(features.astype(np.float64), spec), spec)
+        np.testing.assert_allclose(decoded, expected, atol=1e-9 / spec.metres_per_unit)
+    # The fingers go to the same finger of the other hand: left index1 (22) <-> right index1 (37).
+    ric = layout(BODY_HANDS52)["ric_positions"]
+    mirrored = mirror_features(features)
+    np.testing.assert_array_equal(mirrored[:, ric.start + 3 * 21: ric.start + 3 * 22],
+                                  features[:, ric.start + 3 * 36: ric.start + 3 * 37] * [-1, 1, 1])

@@ -23,7 +23,7 @@ import numpy as np
 from ..exceptions import ParameterError
 from ..skeleton import HML_LEFT_RIGHT_PAIRS
 
-__all__ = ["mirror_joints", "mirror_hml263", "mirror_caption", "mirror_caption_lines", "mirror_name",
+__all__ = ["mirror_joints", "mirror_hml263", "mirror_features", "mirror_caption", "mirror_caption_lines", "mirror_name",
            "REFERENCE_HAND_PAIRS", "SMPLH_HAND_PAIRS"]
 
 #: Hand joint pairs exchanged by the reference (``left_hand_chain[i]`` <->
@@ -124,6 +124,65 @@ def mirror_hml263(features) -> np.ndarray:
     contacts = features[..., FOOT_CONTACTS]  # (left ankle, left toe, right ankle, right toe)
     out[..., FOOT_CONTACTS] = contacts[..., [2, 3, 0, 1]]
     return out
+
+
+def mirror_features(features, spec=None) -> np.ndarray:
+    """Features of any skeleton's mirrored motion, in closed form (:func:`mirror_hml263` for any spec).
+
+    The same sign flips as :func:`mirror_hml263`, with ``spec.left_right_pairs``
+    exchanged: for the 52-joint body + hands each finger goes to the same
+    finger of the other hand (``SMPLH_HAND_PAIRS``; the reference's scrambled
+    joint pairing is a property of its joint files, not of these features),
+    for KIT-ML its arms and legs.  Valid for skeletons whose raw offsets are
+    mirror images left to right (all shipped ones).
+
+    Parameters
+    ----------
+    features : array_like, shape (..., T, spec.dim)
+    spec : SkeletonSpec, optional
+        Default: the shipped spec with that many channels (263, 251, 623).
+
+    Returns
+    -------
+    np.ndarray, same shape and dtype
+    """
+    from ..skeleton_spec import spec_for_dim
+    from .layout import layout
+
+    features = np.asarray(features)
+    if features.ndim < 2:
+        raise ParameterError(f"features must have shape (..., T, C), got {features.shape}")
+    spec = spec_for_dim(features.shape[-1]) if spec is None else spec
+    if features.shape[-1] != spec.dim:
+        raise ParameterError(f"features must have shape (..., T, {spec.dim}) for {spec.name}, got {features.shape}")
+    groups, lead, n = layout(spec), features.shape[:-1], spec.n_joints
+    order = np.arange(n)
+    for left, right in spec.left_right_pairs:
+        order[left], order[right] = right, left
+    out = features.copy()
+    out[..., groups["root_rot_velocity"]] *= -1
+    out[..., groups["root_linear_velocity"].start] *= -1
+    ric = features[..., groups["ric_positions"]].reshape(*lead, n - 1, 3)[..., order[1:] - 1, :] * _NEGATE_X
+    rot = features[..., groups["rotations_6d"]].reshape(*lead, n - 1, 2, 3)[..., order[1:] - 1, :, :] * _MIRROR_6D
+    velocity = features[..., groups["local_velocities"]].reshape(*lead, n, 3)[..., order, :] * _NEGATE_X
+    out[..., groups["ric_positions"]] = ric.reshape(*lead, 3 * (n - 1))
+    out[..., groups["rotations_6d"]] = rot.reshape(*lead, 6 * (n - 1))
+    out[..., groups["local_velocities"]] = velocity.reshape(*lead, 3 * n)
+    out[..., groups["foot_contacts"]] = features[..., groups["foot_contacts"]][..., [2, 3, 0, 1]]
+    return out
+
+
+def mirror_spec_joints(joints, spec) -> np.ndarray:
+    """Mirror ``(T, J, 3)`` joints of ``spec`` (x -> -x, ``spec.left_right_pairs`` exchanged)."""
+    joints = np.asarray(joints)
+    if joints.ndim != 3 or joints.shape[1] != spec.n_joints or joints.shape[2] != 3:
+        raise ParameterError(f"joints must have shape (T, {spec.n_joints}, 3) for {spec.name}, got {joints.shape}")
+    order = np.arange(spec.n_joints)
+    for left, right in spec.left_right_pairs:
+        order[left], order[right] = right, left
+    mirrored = joints[:, order]
+    mirrored[..., 0] *= -1
+    return mirrored
 
 
 _NEGATE_X = np.array([-1.0, 1.0, 1.0])
