@@ -150,4 +150,10 @@ convert.add_command(dataset_command(
     SMPL-X rest skeleton of each clip's betas. Without it the embedded SMPL
     MALE skeleton is used: measured on a real BEAT2 clip, new_joints then
     differ by 2.7 cm on average and 10 cm at worst (left elbow).
-    """))
+    --hands (with --body-model) also writes the 52-joint body + hands
+    features new_joint_vecs_hands/ (T, 623) and new_joints_hands/.
+    """,
+    extra_options=[
+        click.option("--hands", is_flag=True,
+                     help="Also write new_joint_vecs_hands/ (T, 623): body + hands features (needs --body-model)."),
+    ]))

@@ -27,11 +27,14 @@ _folder = click.Path(exists=True, file_okay=False)
 @click.option("--fix-hands", is_flag=True, help="Pair finger k with finger k when mirroring 52 joints.")
 @click.option("--no-mirror", is_flag=True, help="Leave out the mirrored copies M{name}.")
 @click.option("--raw-joints", is_flag=True, help="Also write joints/ (T, 52, 3): the reference's joints/ folder.")
+@click.option("--hands", "hand_features", is_flag=True,
+              help="Also write new_joint_vecs_hands/ (T, 623): the 52-joint body + hands features (Motion-X).")
 @click.option("--jobs", "-j", type=click.IntRange(min=1), default=None, help="Worker processes (default: all cores).")
 @click.option("--overwrite", is_flag=True, help="Redo finished clips instead of skipping them.")
 @click.option("--quiet", "-q", is_flag=True, help="No progress bars.")
 def convert_humanml3d(out_dir, amass_root, humanact12, index_csv, texts_dir, splits_dir, body_models,
-                      fix_downsampling, fix_gender, fix_hands, no_mirror, raw_joints, jobs, overwrite, quiet):
+                      fix_downsampling, fix_gender, fix_hands, no_mirror, raw_joints, hand_features, jobs, overwrite,
+                      quiet):
     """AMASS (SMPL-H) + HumanAct12 + HumanML3D's index.csv/texts/splits -> OUT_DIR.
 
     Reproduces raw_pose_processing, motion_representation and cal_mean_variance
@@ -45,5 +48,5 @@ def convert_humanml3d(out_dir, amass_root, humanact12, index_csv, texts_dir, spl
     conversion = humanml3d_conversion(
         amass_root, out_dir, humanact12=humanact12, index=index_csv, texts=texts_dir, splits=splits_dir,
         body_models=body_models, fix_downsampling=fix_downsampling, fix_gender=fix_gender, mirror=not no_mirror,
-        raw_joints=raw_joints, hands="fixed" if fix_hands else "humanml3d")
+        raw_joints=raw_joints, hands="fixed" if fix_hands else "humanml3d", hand_features=hand_features)
     _run(conversion, jobs=jobs, overwrite=overwrite, quiet=quiet, source="humanml3d")

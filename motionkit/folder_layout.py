@@ -6,6 +6,8 @@ Layout (EricGuo5513/HumanML3D ``README.md``, "Data Structure")::
     new_joints/{id}.npy       (T, 22, 3) joint positions, metres
     texts/{id}.txt            caption#tok/POS ...#start#end lines
     audio_features/{id}.npy   (T, A) one row per feature frame
+    new_joint_vecs_hands/{id}.npy  (T, 623) body + hands features (``--hands``)
+    new_joints_hands/{id}.npy      (T, 52, 3) their joints, metres (``--hands``)
     Mean.npy, Std.npy         (263,) statistics of the train split
     train.txt val.txt test.txt train_val.txt all.txt   ids, one per line
     index.csv errors.csv manifest.json                 provenance
@@ -21,6 +23,9 @@ FEATURES_DIR = "new_joint_vecs"
 JOINTS_DIR = "new_joints"
 TEXTS_DIR = "texts"
 AUDIO_DIR = "audio_features"
+#: The 52-joint body + hands representation beside the 263 (``convert ... --hands``).
+HANDS_FEATURES_DIR = "new_joint_vecs_hands"
+HANDS_JOINTS_DIR = "new_joints_hands"
 #: Hidden folder of the converter's run state inside an output folder.
 STATE_DIR = ".motionkit"
 #: Splits with a list of their own (``{split}.txt``).

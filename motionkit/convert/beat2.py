@@ -61,11 +61,15 @@ class BeatOptions:
         SMPL-X model file (``SMPLX_NEUTRAL_2020.npz``) for shape-aware rest joints.
     resample : {"auto", "linear"}
         30 -> 20 FPS method (``auto`` = linear; a stride cannot do 3:2).
+    hands : bool
+        Also write the 52-joint body + hands features (:mod:`.hands`); needs
+        ``body_model`` (the fingers' rest joints).
     """
 
     audio: bool = True
     body_model: str | None = None
     resample: ResampleOption = "auto"
+    hands: bool = False
 
 
 @dataclass(eq=False)
@@ -239,8 +243,28 @@ def scan(root: Path, options: BeatOptions) -> DatasetScan:
         "features": "motionkit.features.joints_to_hml263 (HumanML3D, feet threshold 0.002)",
         **audio_options(options.audio, "librosa 35-d baseline (EDGE) of the speech wav, one row per feature frame"),
     }
+    layout = {}
+    if options.hands:
+        loader, layout = _with_hands(loader, options), _hands_layout(manifest_options)
     return DatasetScan(clips=clips, tracks=tracks, loader=loader, options=manifest_options, inputs=inputs,
-                       input_folders=(root,), warnings=warnings)
+                       input_folders=(root,), warnings=warnings, layout=layout)
+
+
+def _with_hands(loader: BeatLoader, options: BeatOptions):
+    """``--hands``: the loader that adds the body + hands arrays (SMPL-X fingers need the model file)."""
+    from .hands import BeatBodyHandsLoader
+
+    if loader.body_model is None or loader.body_model.num_joints < 55:
+        raise MotionkitError("--hands needs --body-model with the SMPL-X fingers (SMPLX_NEUTRAL_2020.npz, 55 joints); "
+                             "the embedded SMPL skeleton has none")
+    return BeatBodyHandsLoader(loader, options.resample)
+
+
+def _hands_layout(manifest_options: dict) -> dict:
+    from .hands import HANDS_LAYOUT, HANDS_OPTIONS
+
+    manifest_options.update(HANDS_OPTIONS)
+    return dict(HANDS_LAYOUT)
 
 
 #: The BEAT2 dataset module's declaration (see :mod:`motionkit.convert.dataset`).

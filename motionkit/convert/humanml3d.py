@@ -234,6 +234,9 @@ class HumanML3DOptions:
     raw_joints : bool
         Also write ``joints/{name}.npy``: the 52 SMPL-H joints (the reference's
         intermediate ``joints/`` folder).
+    hand_features : bool
+        ``--hands``: also write the 52-joint body + hands features of AMASS
+        clips (:mod:`.hands`; HumanAct12 files have no fingers).
     """
 
     index: Path
@@ -246,6 +249,7 @@ class HumanML3DOptions:
     hands: Literal["humanml3d", "fixed"] = "humanml3d"
     mirror: bool = True
     raw_joints: bool = False
+    hand_features: bool = False
 
 
 @dataclass(eq=False)
@@ -257,6 +261,7 @@ class HumanML3DLoader:
     fix_gender: bool
     raw_joints: bool
     hands: str
+    hand_features: bool = False
 
     def __call__(self, clip: Clip, raw: bytes) -> Motion:
         row = clip.extra["row"]
@@ -266,11 +271,22 @@ class HumanML3DLoader:
             motion = read_amass(raw, path=clip.input_name)
             gender = model_gender(motion.gender, rule="fixed" if self.fix_gender else "humanml3d")
             joints = amass_clip(motion, self.models.get(gender), row, fix_downsampling=self.fix_downsampling,
-                                num_joints=52 if self.raw_joints else 22, path=clip.input_name)
+                                num_joints=52 if (self.raw_joints or self.hand_features) else 22,
+                                path=clip.input_name)
+        hand_extra = self._hand_arrays(joints, clip) if self.hand_features and joints.shape[1] >= 52 else {}
         if clip.extra["mirror"]:
             joints = mirror_joints(joints, hands=self.hands)
         extra = {"joints": joints} if self.raw_joints else {}
+        extra.update(hand_extra)
         return Motion(joints=joints, fps=float(HUMANML3D_FPS), captions=_captions(clip.extra), extra_arrays=extra)
+
+    @staticmethod
+    def _hand_arrays(joints: np.ndarray, clip: Clip) -> dict:
+        """``--hands`` arrays of the clip (its mirror: every finger paired with the same finger)."""
+        from .hands import hand_arrays
+
+        source = mirror_joints(joints, hands="fixed") if clip.extra["mirror"] else joints
+        return hand_arrays(source, float(HUMANML3D_FPS))
 
 
 def resolve_source(source_path: str, *, amass: Path, humanact12: Path | None):
@@ -361,10 +377,15 @@ def scan(root: Path, options: HumanML3DOptions) -> DatasetScan:
                 "hands": options.hands, "mirror": options.mirror, "raw_joints": options.raw_joints,
                 "resample": "stride", "statistics": "all clips (cal_mean_variance)"}
     loader = HumanML3DLoader(models, options.fix_downsampling, options.fix_gender, options.raw_joints,
-                             options.hands)
+                             options.hands, options.hand_features)
     folders = tuple(p for p in (dirs["amass"], dirs["humanact12"], dirs["texts"], Path(options.body_models)) if p)
     layout = {"joints": "(T, 52, 3) float32 SMPL-H joints at 20 FPS, the reference's joints/ (--raw-joints)"} \
         if options.raw_joints else {}
+    if options.hand_features:
+        from .hands import HANDS_LAYOUT, HANDS_OPTIONS
+
+        recorded.update(HANDS_OPTIONS)  # only then: older folders keep their resume fingerprint
+        layout.update(HANDS_LAYOUT)
     return DatasetScan(clips=clips, tracks={}, loader=loader, options=recorded, inputs=inputs,
                        input_folders=folders, warnings=warnings, layout=layout, statistics_split="all")
 

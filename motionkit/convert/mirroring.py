@@ -24,7 +24,13 @@ __all__ = ["with_mirrors", "MirroringLoader"]
 def _mirror_array(array):
     array = np.asarray(array)
     if array.ndim == 3 and array.shape[1] >= 22 and array.shape[2] == 3:
-        return mirror_joints(array)
+        # Finger k to finger k for hands (--hands' 52 joints); 22 / 24 joints as before.
+        return mirror_joints(array, hands="fixed" if array.shape[1] > 24 else "humanml3d")
+    if array.ndim == 2 and array.shape[1] == 623:
+        from ..features.mirror import mirror_features
+        from ..skeleton_spec import BODY_HANDS52
+
+        return mirror_features(array, BODY_HANDS52)  # --hands features, in closed form
     return array  # not joints (e.g. audio rows): unchanged
 
 

@@ -1,9 +1,12 @@
 """What a picture draws: joints, foot contacts, a caption, optional overlay points.
 
 A file holds HumanML3D features ``(T, 263)`` or joints ``(T, 22|24, 3)`` /
-``(T, 66|72)`` (detected by shape, like ``motionkit eval --input auto``).  Foot
-contacts come from the 263 channels 259:263 when the file has them, otherwise
-they are computed from the joints with HumanML3D's rule
+``(T, 66|72)`` (detected by shape, like ``motionkit eval --input auto``), or
+another skeleton's (:mod:`motionkit.skeleton_spec`): body + hands features
+``(T, 623)`` or joints ``(T, 52, 3)`` (fingers drawn), KIT-ML features
+``(T, 251)`` or joints ``(T, 21, 3)`` (millimetres, drawn in metres).  Foot
+contacts come from the features' contact channels when the file has them,
+otherwise they are computed from the joints with HumanML3D's rule
 (:func:`motionkit.features.foot_contacts`).
 """
 
@@ -17,6 +20,7 @@ import numpy as np
 
 from ..exceptions import ParameterError
 from ..features.layout import FOOT_CONTACTS, HML263_DIM
+from ..skeleton_spec import BODY_HANDS52, HML22, KIT21, SkeletonSpec
 
 __all__ = ["MotionToDraw", "motion_from_array", "load_motion", "caption_of", "read_keypoints"]
 
@@ -39,15 +43,39 @@ class MotionToDraw:
         Caption drawn above the panel.
     overlay : np.ndarray, shape (T, K, 3), optional
         Extra points (e.g. triangulated keypoints, metres, y-up), NaN allowed.
+    spec : SkeletonSpec
+        Whose kinematic chains are drawn (HumanML3D's 5 by default; the body +
+        hands spec adds 10 finger chains) and whose joints the contacts mark.
     """
 
     joints: np.ndarray
     contacts: np.ndarray
     title: str = ""
     overlay: Optional[np.ndarray] = None
+    spec: SkeletonSpec = HML22
 
 
-def _joints_of(array: np.ndarray, kind: str, source: str) -> tuple[np.ndarray, Optional[np.ndarray]]:
+#: Skeletons recognised by the channel count of a feature file / the joint count of a joint file.
+_FEATURE_SPECS = {spec.dim: spec for spec in (BODY_HANDS52, KIT21)}
+_JOINT_SPECS = {52: BODY_HANDS52, 21: KIT21}
+
+
+def _other_skeleton(array: np.ndarray, kind: str):
+    """(joints in metres, contacts or None, spec) of a body + hands / KIT-ML file, or None."""
+    from ..features import features_to_joints
+
+    if array.ndim == 2 and array.shape[1] in _FEATURE_SPECS and kind != "joints":
+        spec = _FEATURE_SPECS[array.shape[1]]
+        joints = np.asarray(features_to_joints(array.astype(np.float32), spec), dtype=np.float64)
+        contacts = np.asarray(array[:, -4:]) > 0.5
+        return joints * spec.metres_per_unit, contacts, spec
+    if array.ndim == 3 and array.shape[1] in _JOINT_SPECS and array.shape[2] == 3 and kind != "hml263":
+        spec = _JOINT_SPECS[array.shape[1]]
+        return array.astype(np.float64) * spec.metres_per_unit, None, spec
+    return None
+
+
+def _joints_of(array: np.ndarray, kind: str, source: str) -> tuple:
     is_263 = array.ndim == 2 and array.shape[1] == HML263_DIM
     is_joints = array.ndim == 3 and array.shape[1] in (22, 24) and array.shape[2] == 3
     is_flat = array.ndim == 2 and array.shape[1] in (66, 72)
@@ -57,21 +85,25 @@ def _joints_of(array: np.ndarray, kind: str, source: str) -> tuple[np.ndarray, O
         from ..features import hml263_to_joints
 
         contacts = np.asarray(array[:, FOOT_CONTACTS]) > 0.5
-        return np.asarray(hml263_to_joints(array.astype(np.float32)), dtype=np.float64), contacts
+        return np.asarray(hml263_to_joints(array.astype(np.float32)), dtype=np.float64), contacts, HML22
     if (is_joints or is_flat) and kind != "hml263":
-        return array.reshape(array.shape[0], -1, 3).astype(np.float64), None
+        return array.reshape(array.shape[0], -1, 3).astype(np.float64), None, HML22
+    other = _other_skeleton(array, kind)
+    if other is not None:
+        return other
     raise ParameterError(
         f"{source}: cannot draw shape {array.shape} as {kind}; expected HumanML3D features (T, 263), "
-        "joints (T, 22|24, 3) or flat joints (T, 66|72)"
+        "joints (T, 22|24, 3) or flat joints (T, 66|72), body + hands (T, 623) / (T, 52, 3), "
+        "KIT-ML (T, 251) / (T, 21, 3)"
     )
 
 
-def computed_contacts(joints: np.ndarray, fps: float) -> np.ndarray:
-    """HumanML3D foot contacts ``(T, 4)`` of joints at ``fps`` (last frame repeats the one before)."""
+def computed_contacts(joints: np.ndarray, fps: float, spec: SkeletonSpec = HML22) -> np.ndarray:
+    """HumanML3D foot contacts ``(T, 4)`` of joints (metres) at ``fps`` (last frame repeats the one before)."""
     from ..features import foot_contacts
 
     threshold = _CONTACT_THRESHOLD_20FPS * (20.0 / fps) ** 2  # same speed limit at any rate
-    contacts = foot_contacts(joints, threshold=threshold) > 0.5
+    contacts = foot_contacts(joints, threshold=threshold, spec=spec) > 0.5
     return np.concatenate([contacts, contacts[-1:]], axis=0)
 
 
@@ -82,18 +114,18 @@ def motion_from_array(
     array = np.asarray(array)
     if not (np.issubdtype(array.dtype, np.floating) or np.issubdtype(array.dtype, np.integer)):
         raise ParameterError(f"{source}: expected a numeric array, got dtype {array.dtype}")
-    joints, contacts = _joints_of(array, kind, source)
+    joints, contacts, spec = _joints_of(array, kind, source)
     if joints.shape[0] < 2:
         raise ParameterError(f"{source}: a motion to draw needs at least 2 frames, got {joints.shape[0]}")
     if not np.all(np.isfinite(joints)):
         raise ParameterError(f"{source}: contains NaN or inf joint positions")
     if contacts is None:
-        contacts = computed_contacts(joints, fps)
+        contacts = computed_contacts(joints, fps, spec)
     if overlay is not None:
         overlay = np.asarray(overlay, dtype=np.float64)
         if overlay.ndim != 3 or overlay.shape[2] != 3:
             raise ParameterError(f"overlay points must have shape (T, K, 3), got {overlay.shape}")
-    return MotionToDraw(joints=joints, contacts=contacts, title=title, overlay=overlay)
+    return MotionToDraw(joints=joints, contacts=contacts, title=title, overlay=overlay, spec=spec)
 
 
 def caption_of(texts_dir: Path, clip_id: str) -> str:

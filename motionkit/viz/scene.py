@@ -15,7 +15,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..exceptions import ParameterError
-from ..skeleton import T2M_KINEMATIC_CHAIN
 
 __all__ = ["VIEWS", "CHAIN_COLOURS", "Scene", "build_scene", "draw_frame", "project_to_pixels", "facing_azimuth"]
 
@@ -32,6 +31,10 @@ VIEWS = {
 #: spine, right arm, left arm.
 CHAIN_COLOURS = ("#d62728", "#1f3fbf", "#202020", "#d62728", "#1f3fbf")
 CHAIN_WIDTHS = (4.0, 4.0, 4.0, 3.0, 3.0)
+#: Chains after the five body chains (the fingers of the body + hands skeleton): a lighter shade of
+#: their side's colour (a chain from the left wrist is left), thin.
+FINGER_COLOURS = {"left": "#6f86e0", "right": "#e87b7c"}
+FINGER_WIDTH = 1.5
 CONTACT_COLOUR = "#ffb000"
 TRAJECTORY_COLOUR = "#2a9d8f"
 OVERLAY_COLOUR = "#8a2be2"
@@ -45,10 +48,15 @@ def to_axes(points: np.ndarray) -> np.ndarray:
     return np.stack([points[..., 0], -points[..., 2], points[..., 1]], axis=-1)
 
 
-def facing_azimuth(joints: np.ndarray) -> float:
-    """Matplotlib azimuth (degrees) of a camera in front of frame 0 of ``joints`` (T, J>=18, 3)."""
+def facing_azimuth(joints: np.ndarray, face_joints=(2, 1, 17, 16)) -> float:
+    """Matplotlib azimuth (degrees) of a camera in front of frame 0 of ``joints`` (T, J>=18, 3).
+
+    ``face_joints``: (right hip, left hip, right shoulder, left shoulder), a
+    spec's ``face_joints``.
+    """
+    r_hip, l_hip, r_shoulder, l_shoulder = face_joints
     frame = np.asarray(joints[0], dtype=np.float64)
-    across = (frame[2] - frame[1]) + (frame[17] - frame[16])
+    across = (frame[r_hip] - frame[l_hip]) + (frame[r_shoulder] - frame[l_shoulder])
     forward = np.cross([0.0, 1.0, 0.0], across)
     if np.hypot(forward[0], forward[2]) < 1e-9:
         return -90.0  # degenerate pose: HumanML3D's canonical +z
@@ -115,10 +123,10 @@ def _update_panel(panel: Panel, frame: int, fps: float, total: int) -> None:
     motion = panel.motion
     t = min(frame, motion.joints.shape[0] - 1)
     pose = to_axes(motion.joints[t])
-    for line, chain in zip(panel.chains, T2M_KINEMATIC_CHAIN):
+    for line, chain in zip(panel.chains, motion.spec.kinematic_chain):
         points = pose[list(chain)]
         line.set_data_3d(points[:, 0], points[:, 1], points[:, 2])
-    feet = pose[FOOT_JOINTS[motion.contacts[t]]]
+    feet = pose[_foot_joints(motion.spec)[motion.contacts[t]]]
     panel.contacts.set_data_3d(feet[:, 0], feet[:, 1], feet[:, 2])
     path = panel.root_floor[: t + 1]
     panel.trajectory.set_data_3d(path[:, 0], path[:, 1], path[:, 2])
@@ -126,6 +134,19 @@ def _update_panel(panel: Panel, frame: int, fps: float, total: int) -> None:
         points = to_axes(motion.overlay[min(t, motion.overlay.shape[0] - 1)])
         panel.overlay.set_data_3d(points[:, 0], points[:, 1], points[:, 2])
     panel.counter.set_text(f"frame {t + 1}/{motion.joints.shape[0]}  {frame / fps:.2f} s")
+
+
+def _foot_joints(spec) -> np.ndarray:
+    """Joints of the four contact channels of ``spec`` (HumanML3D: :data:`FOOT_JOINTS`)."""
+    return np.array(tuple(spec.left_foot) + tuple(spec.right_foot))
+
+
+def _chain_style(spec, index: int) -> tuple:
+    """(colour, width) of chain ``index`` of ``spec``: HumanML3D's five body colours, then the fingers."""
+    if index < len(CHAIN_COLOURS):
+        return CHAIN_COLOURS[index], CHAIN_WIDTHS[index]
+    side = spec.joint_names[spec.kinematic_chain[index][1]].split("_", 1)[0]
+    return FINGER_COLOURS.get(side, "#808080"), FINGER_WIDTH
 
 
 def _shared_limits(motions) -> tuple[np.ndarray, np.ndarray, float]:
@@ -158,8 +179,8 @@ def _make_panel(ax, motion, low, high, floor, elev, azim, font: float) -> Panel:
     root = to_axes(motion.joints[:, 0])
     root[:, 2] = floor
     traj = ax.plot([], [], [], color=TRAJECTORY_COLOUR, lw=1.5)[0]
-    chains = [ax.plot([], [], [], color=c, lw=w, solid_capstyle="round")[0]
-              for c, w in zip(CHAIN_COLOURS, CHAIN_WIDTHS)]
+    chains = [ax.plot([], [], [], color=colour, lw=width, solid_capstyle="round")[0]
+              for colour, width in (_chain_style(motion.spec, k) for k in range(len(motion.spec.kinematic_chain)))]
     contacts = ax.plot([], [], [], ls="none", marker="o", ms=9, mfc=CONTACT_COLOUR, mec="#805000")[0]
     overlay = None
     if motion.overlay is not None:
@@ -205,7 +226,7 @@ def build_scene(motions, *, fps: float = 20.0, view: str = "iso", columns=None, 
     figure.subplots_adjust(left=0, right=1, bottom=0, top=1, wspace=0.0, hspace=0.0)
     low, high, floor = _shared_limits(motions)
     elev, offset = VIEWS[view]
-    azim = facing_azimuth(motions[0].joints) + offset
+    azim = facing_azimuth(motions[0].joints, motions[0].spec.face_joints) + offset
     panels = [
         _make_panel(figure.add_subplot(rows, columns, i + 1, projection="3d"), m, low, high, floor, elev, azim,
                     font=max(5.0, 9.0 * side / 480))

@@ -1,0 +1,88 @@
+"""``convert ... --hands``: the 52-joint body + hands features beside the 263.
+
+HumanML3D's 263 drops the fingers.  With ``--hands`` a converter also writes
+``new_joint_vecs_hands/{id}.npy`` ``(T, 623)``, the body + hands
+representation of Motion-X / HumanTOMATO (``BODY_HANDS52``), and
+``new_joints_hands/{id}.npy`` ``(T, 52, 3)``, its decoded joints, from the
+same clip at the same 20 FPS.  Its body channels
+(:func:`motionkit.features.body_channels`) equal the clip's
+``new_joint_vecs`` bit for bit: the body part of the representation never
+reads the hands, and both come from the same resampled body joints.
+
+The datasets that have fingers: HumanML3D (SMPL-H FK of AMASS) and BEAT2
+(SMPL-X FK, which needs ``--body-model``: the embedded SMPL skeleton has no
+fingers).  A mirrored clip's hand features are those of the mirrored joints
+with each finger paired to the same finger (the reference's scrambled
+pairing of ``joints/`` would put a little finger on an index finger).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..body.kinematics import forward_kinematics
+from ..folder_layout import HANDS_FEATURES_DIR, HANDS_JOINTS_DIR, HML_FPS
+from ..skeleton_spec import BODY_HANDS52, smplx_body_hand_joints
+from .dataset import Clip, InputError, Motion
+
+__all__ = ["hand_arrays", "HANDS_LAYOUT", "HANDS_OPTIONS", "BeatBodyHandsLoader"]
+
+#: Manifest descriptions of the two folders.
+HANDS_LAYOUT = {
+    HANDS_FEATURES_DIR: "(T, 623) float32 body + hands features (motionkit.features.joints_to_features, "
+                        "BODY_HANDS52: Motion-X HumanTOMATO's 52-joint representation), 20 FPS",
+    HANDS_JOINTS_DIR: "(T, 52, 3) float32 joints decoded from new_joint_vecs_hands, metres, y-up",
+}
+#: What the manifest (and the resume fingerprint) records for ``--hands``.
+HANDS_OPTIONS = {"hands": "52-joint body + hands features (BODY_HANDS52, 623 channels, feet threshold 0.002)"}
+
+
+def hand_arrays(joints, fps_in: float, *, resample_method: str = "auto") -> dict:
+    """The two ``--hands`` arrays of one clip's ``(T, >= 52, 3)`` body + hand joints at ``fps_in``.
+
+    Resampled to 20 FPS exactly as the runner resamples the body
+    (``resample(..., method=resample_method)``), then
+    :func:`~motionkit.features.joints_to_features` with ``BODY_HANDS52``.
+    """
+    from ..exceptions import ParameterError
+    from ..features import features_to_joints, joints_to_features, resample
+
+    joints = np.asarray(joints, dtype=np.float64)
+    if joints.ndim != 3 or joints.shape[1] < 52 or joints.shape[2] != 3:
+        raise InputError(f"--hands needs (T, 52, 3) body + hand joints, the loader gave {joints.shape}")
+    joints_20 = resample(joints[:, :52], fps_in, HML_FPS, method=resample_method)
+    try:
+        features = joints_to_features(joints_20, BODY_HANDS52)
+    except ParameterError as error:
+        raise InputError(f"body + hands features: {error}") from None
+    return {HANDS_FEATURES_DIR: features,
+            HANDS_JOINTS_DIR: np.asarray(features_to_joints(features, BODY_HANDS52), dtype=np.float32)}
+
+
+@dataclass(eq=False)
+class BeatBodyHandsLoader:
+    """BEAT2's loader plus the hand arrays: SMPL-X FK of all 55 joints, fingers 25-54 kept (picklable).
+
+    The body (``Motion.joints``) is the inner loader's, unchanged; the 52
+    body + hand joints come from the same poses and rest skeleton.
+    """
+
+    inner: object
+    resample: str
+
+    def __call__(self, clip: Clip, raw: bytes) -> Motion:
+        from .beat2 import _checked, _npz_arrays
+
+        motion = self.inner(clip, raw)
+        poses, trans, betas, _ = _checked(*_npz_arrays(raw))
+        if poses.shape[1] < 165:
+            raise InputError(f"--hands needs SMPL-X poses (T, 165) with the fingers, got {poses.shape}")
+        rest = self.inner.rest_for(betas)
+        parents = np.asarray(self.inner.body_model.parents[:55])
+        joints55 = forward_kinematics(poses[:, :165].reshape(len(poses), 55, 3), rest_joints=rest, parents=parents,
+                                      translation=trans)
+        arrays = hand_arrays(smplx_body_hand_joints(joints55), motion.fps, resample_method=self.resample)
+        return Motion(joints=motion.joints, fps=motion.fps, captions=motion.captions,
+                      extra_arrays={**motion.extra_arrays, **arrays})

@@ -1,0 +1,78 @@
+"""``convert humanml3d --hands`` and ``convert beat --hands``: the 623 body + hands features beside the 263."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from motionkit.features import body_channels, joints_to_features, resample
+from motionkit.features.mirror import mirror_features, mirror_joints
+from motionkit.skeleton_spec import BODY_HANDS52
+from motionkit_cli.main import cli
+from independent_fk import reference_fk
+from test_convert_beat2 import CLIPS, beat_root, smplx_model_file  # noqa: F401  (fixtures)
+
+
+@pytest.fixture(scope="module")
+def hml_hands(test_data_dir, tmp_path_factory):
+    inputs = test_data_dir / "humanml3d_build" / "inputs"
+    out = tmp_path_factory.mktemp("hands") / "out"
+    args = ["convert", "humanml3d", str(out), "--amass", str(inputs / "amass"), "--index", str(inputs / "index.csv"),
+            "--texts", str(inputs / "texts"), "--body-models", str(inputs / "body_models"), "-j", "1", "-q",
+            "--raw-joints", "--hands"]
+    result = CliRunner().invoke(cli, args)
+    return out, result
+
+
+def test_humanml3d_hands_are_the_623_of_the_52_joints_and_their_body_is_the_263(hml_hands):
+    out, result = hml_hands
+    names = sorted(p.stem for p in (out / "new_joint_vecs_hands").glob("*.npy"))
+    originals = [n for n in names if not n.startswith("M")]
+    assert originals and len(names) == 2 * len(originals), result.output
+    for name in originals:
+        hands = np.load(out / "new_joint_vecs_hands" / f"{name}.npy")
+        raw = np.load(out / "joints" / f"{name}.npy")  # (T, 52, 3): the reference's joints/, stored as float32
+        np.testing.assert_allclose(hands, joints_to_features(raw, BODY_HANDS52), atol=5e-4, rtol=0)
+        np.testing.assert_array_equal(hands[:, body_channels(BODY_HANDS52)],
+                                      np.load(out / "new_joint_vecs" / f"{name}.npy"))
+        assert np.load(out / "new_joints_hands" / f"{name}.npy").shape == (len(hands), 52, 3)
+        # The mirror's hands pair finger k with finger k, whatever --fix-hands says about joints/.
+        mirrored = np.load(out / "new_joint_vecs_hands" / f"M{name}.npy")
+        np.testing.assert_allclose(mirrored, joints_to_features(mirror_joints(raw, hands="fixed"), BODY_HANDS52),
+                                   atol=5e-4, rtol=0)
+        np.testing.assert_array_equal(mirrored[:, body_channels(BODY_HANDS52)],
+                                      np.load(out / "new_joint_vecs" / f"M{name}.npy"))
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert "BODY_HANDS52" in json.dumps(manifest)
+
+
+def test_beat_hands_need_the_smplx_model(beat_root, tmp_path):  # noqa: F811
+    result = CliRunner().invoke(cli, ["convert", "beat", str(beat_root), str(tmp_path / "out"), "-j", "1", "-q",
+                                      "--no-audio", "--hands"])
+    assert result.exit_code == 1
+    assert "--hands needs --body-model" in result.output and "Traceback" not in result.output
+
+
+def test_beat_hands_are_smplx_fk_of_all_55_joints(beat_root, smplx_model_file, tmp_path):  # noqa: F811
+    path, model = smplx_model_file
+    out = tmp_path / "out"
+    CliRunner().invoke(cli, ["convert", "beat", str(beat_root), str(out), "-j", "1", "-q", "--no-audio",
+                             "--body-model", str(path), "--hands", "--mirror"])
+    rest = model["J_regressor"] @ model["v_template"]
+    parents = model["kintree_table"][0].astype(np.int64)
+    parents[0] = -1
+    for clip in CLIPS:
+        data = np.load(beat_root / "smplxflame_30" / f"{clip}.npz")
+        betas = data["betas"]
+        shaped = model["J_regressor"] @ (model["v_template"] + model["shapedirs"][:, :, :300] @ betas)
+        joints55 = reference_fk(data["poses"].reshape(-1, 55, 3), shaped if betas.size else rest, parents, data["trans"])
+        joints52 = np.concatenate([joints55[:, :22], joints55[:, 25:]], axis=1)
+        hands = np.load(out / "new_joint_vecs_hands" / f"{clip}.npy")
+        np.testing.assert_allclose(hands, joints_to_features(resample(joints52, 30, 20), BODY_HANDS52), atol=2e-4)
+        np.testing.assert_array_equal(hands[:, body_channels(BODY_HANDS52)],
+                                      np.load(out / "new_joint_vecs" / f"{clip}.npy"))
+        np.testing.assert_array_equal(np.load(out / "new_joint_vecs_hands" / f"M{clip}.npy"),
+                                      mirror_features(hands, BODY_HANDS52))
