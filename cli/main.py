@@ -23,11 +23,12 @@ def cli() -> None:
 def _register() -> None:
     # Imported here so that ``motionkit --help`` lists every command while each
     # module stays independent of the others.
-    from . import (convert_cmd, demo_cmd, eval_cmd, export_cmd, features_cmd, fit_cmd, humanml3d_cmd,
+    from . import (convert_cmd, demo_cmd, eval_cmd, export_cmd, features_cmd, fit_cmd, humanml3d_cmd, kit_cmd,
                    mirror_cmd, plot_cmd, render_cmd)
 
     features_cmd.features.add_command(mirror_cmd.mirror)
     convert_cmd.convert.add_command(humanml3d_cmd.convert_humanml3d)
+    convert_cmd.convert.add_command(kit_cmd.convert_kit)
     cli.add_command(features_cmd.features)
     cli.add_command(convert_cmd.convert)
     cli.add_command(eval_cmd.eval_command)

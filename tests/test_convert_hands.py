@@ -76,3 +76,35 @@ def test_beat_hands_are_smplx_fk_of_all_55_joints(beat_root, smplx_model_file, t
                                       np.load(out / "new_joint_vecs" / f"{clip}.npy"))
         np.testing.assert_array_equal(np.load(out / "new_joint_vecs_hands" / f"M{clip}.npy"),
                                       mirror_features(hands, BODY_HANDS52))
+
+
+def test_convert_kit_reproduces_text_to_motion_and_refuses_a_missing_target(tmp_path, humanml3d_dir):
+    from skeleton_motions import kit_motions
+
+    from motionkit.features import features_to_joints, mean_std
+    from motionkit.skeleton_spec import KIT21, with_target
+
+    motions = kit_motions(np.load(humanml3d_dir / "joints" / "000021.npy"))
+    root = tmp_path / "kit_mocap_dataset"
+    (root / "joints").mkdir(parents=True)
+    np.save(root / "joints" / "03950_gt.npy", motions["kit000021"].astype(np.float32))
+    np.save(root / "joints" / "00012_gt.npy", motions["kit_turning"].astype(np.float32))
+    np.save(root / "joints" / "00013_gt.npy", motions["kit_turning"][:, :20])  # too few joints
+    out = tmp_path / "out"
+    result = CliRunner().invoke(cli, ["convert", "kit", str(root), str(out), "-q"])
+    assert result.exit_code == 1 and "00013_gt.npy: expected KIT joints (T, 21, 3)" in result.output
+    spec = with_target(KIT21, motions["kit000021"].astype(np.float32))
+    features = np.load(out / "new_joint_vecs" / "00012.npy")
+    np.testing.assert_array_equal(features, joints_to_features(motions["kit_turning"].astype(np.float32), spec))
+    assert features.shape[1] == 251
+    np.testing.assert_allclose(np.load(out / "new_joints" / "00012.npy"), features_to_joints(features, spec),
+                               rtol=0, atol=1e-3)
+    mean, std = mean_std([np.load(out / "new_joint_vecs" / f"{n}.npy") for n in ("00012", "03950")], spec=spec)
+    np.testing.assert_array_equal(np.load(out / "Mean.npy"), mean)
+    np.testing.assert_array_equal(np.load(out / "Std.npy"), std)
+    # A rerun keeps what is there; without 03950_gt the target must be named.
+    again = CliRunner().invoke(cli, ["convert", "kit", str(root), str(out), "-q"])
+    assert "0 converted, 2 already done" in again.output
+    (root / "joints" / "03950_gt.npy").unlink()
+    missing = CliRunner().invoke(cli, ["convert", "kit", str(root), str(tmp_path / "out2"), "-q"])
+    assert missing.exit_code == 1 and "--target FILE" in missing.output and "Traceback" not in missing.output
