@@ -14,12 +14,15 @@ Importing this package does not import torch; the functions that need it raise
 :class:`motionkit.MissingDependencyError` with an install hint when it is missing.
 """
 
-from .evaluator import CHECKPOINT_KEYS, MAX_MOTION_LENGTH, UNIT_LENGTH, T2MEvaluator, load_evaluator
+from .evaluator import (CHECKPOINT_KEYS, EVALUATORS, MAX_MOTION_LENGTH, UNIT_LENGTH, T2MEvaluator, load_evaluator,
+                        load_public_evaluator)
 from .text import POS_CATEGORIES, encode_captions, encode_tokens, load_word_vectors
 
 __all__ = [
     "T2MEvaluator",
     "load_evaluator",
+    "load_public_evaluator",
+    "EVALUATORS",
     "CHECKPOINT_KEYS",
     "MAX_MOTION_LENGTH",
     "UNIT_LENGTH",

@@ -32,7 +32,8 @@ import numpy as np
 from ..exceptions import ParameterError
 from ..util import valid_finite
 
-__all__ = ["T2MEvaluator", "load_evaluator", "UNIT_LENGTH", "MAX_MOTION_LENGTH", "CHECKPOINT_KEYS"]
+__all__ = ["T2MEvaluator", "load_evaluator", "load_public_evaluator", "EVALUATORS", "UNIT_LENGTH",
+           "MAX_MOTION_LENGTH", "CHECKPOINT_KEYS"]
 
 #: Frames per movement step (two stride-2 convolutions).
 UNIT_LENGTH = 4
@@ -42,6 +43,14 @@ MAX_MOTION_LENGTH = 196
 CHECKPOINT_KEYS = ("movement_encoder", "text_encoder", "motion_encoder")
 #: Foot-contact channels at the end of the feature vector, never seen by the evaluator.
 FOOT_CONTACT_CHANNELS = 4
+#: The two public evaluators of text-to-motion (``checkpoints/{t2m,kit}/`` of its evaluator
+#: download; ``utils/get_opt.py`` and ``data/dataset.py``): the features they take (HumanML3D
+#: 263 at 20 FPS, KIT-ML 251 at 12.5 FPS, both padded to 196 frames in units of 4), the folder
+#: of their normalisation, and the shortest motion their test sets keep (``min_motion_len``).
+EVALUATORS = {
+    "t2m": {"feature_dim": 263, "meta": "Comp_v6_KLD01", "fps": 20.0, "min_motion_len": 40},
+    "kit": {"feature_dim": 251, "meta": "Comp_v6_KLD005", "fps": 12.5, "min_motion_len": 24},
+}
 
 
 def _load_stats(value, name: str) -> np.ndarray:
@@ -355,3 +364,31 @@ def load_evaluator(checkpoint, *, mean, std, device="cpu") -> T2MEvaluator:
     except (KeyError, RuntimeError, TypeError, AttributeError) as error:
         raise ParameterError(f"evaluator checkpoint does not match the T2M evaluator networks: {error}") from None
     return T2MEvaluator(movement_encoder, text_encoder, motion_encoder, mean=mean, std=std, device=device)
+
+
+def load_public_evaluator(checkpoints, dataset: str = "t2m", *, device="cpu") -> T2MEvaluator:
+    """The public HumanML3D (``"t2m"``) or KIT-ML (``"kit"``) evaluator from its ``checkpoints/`` folder.
+
+    Reads ``checkpoints/{dataset}/text_mot_match/model/finest.tar`` and the
+    normalisation ``checkpoints/{dataset}/{meta}/meta/mean.npy`` / ``std.npy``
+    (:data:`EVALUATORS`: ``Comp_v6_KLD01`` for t2m, ``Comp_v6_KLD005`` for kit),
+    and checks that the checkpoint takes that dataset's features (263 or 251).
+    KIT-ML features are :func:`motionkit.features.joints_to_features` with
+    ``with_target(KIT21, ...)`` (mm, 12.5 FPS), lengths in 12.5 FPS frames.
+    """
+    from pathlib import Path
+
+    if dataset not in EVALUATORS:
+        raise ParameterError(f"dataset must be one of {tuple(EVALUATORS)}, got {dataset!r}")
+    options = EVALUATORS[dataset]
+    folder = Path(checkpoints) / dataset
+    meta = folder / options["meta"] / "meta"
+    for needed in (folder / "text_mot_match" / "model" / "finest.tar", meta / "mean.npy", meta / "std.npy"):
+        if not needed.is_file():
+            raise ParameterError(f"{needed} not found: expected text-to-motion's checkpoints/{dataset}/ layout "
+                                 f"(text_mot_match/model/finest.tar, {options['meta']}/meta/mean.npy, std.npy)")
+    evaluator = load_evaluator(folder, mean=meta / "mean.npy", std=meta / "std.npy", device=device)
+    if evaluator.feature_dim != options["feature_dim"]:
+        raise ParameterError(f"the {dataset} evaluator takes {options['feature_dim']}-dim features, but "
+                             f"{folder} holds one for {evaluator.feature_dim}")
+    return evaluator
