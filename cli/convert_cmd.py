@@ -70,6 +70,10 @@ def _run(conversion, *, jobs, overwrite, quiet, source) -> None:
     conversion.scan.warnings = []
     summary = run_conversion(conversion, jobs=jobs or default_jobs(), overwrite=overwrite,
                              progress=_progress_factory(not quiet))
+    if "hands" in conversion.scan.options:  # --hands: the body + hands statistics beside Mean.npy
+        from motionkit.convert.hands import hands_statistics
+
+        hands_statistics(summary.out, conversion.scan.statistics_split)
     report_summary(summary, source=source)
     fail_on_errors(summary)
 

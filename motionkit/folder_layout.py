@@ -8,6 +8,7 @@ Layout (EricGuo5513/HumanML3D ``README.md``, "Data Structure")::
     audio_features/{id}.npy   (T, A) one row per feature frame
     new_joint_vecs_hands/{id}.npy  (T, 623) body + hands features (``--hands``)
     new_joints_hands/{id}.npy      (T, 52, 3) their joints, metres (``--hands``)
+    Mean_hands.npy, Std_hands.npy  (623,) their statistics, same clips as Mean.npy (``--hands``)
     Mean.npy, Std.npy         (263,) statistics of the train split
     train.txt val.txt test.txt train_val.txt all.txt   ids, one per line
     index.csv errors.csv manifest.json                 provenance
@@ -26,6 +27,8 @@ AUDIO_DIR = "audio_features"
 #: The 52-joint body + hands representation beside the 263 (``convert ... --hands``).
 HANDS_FEATURES_DIR = "new_joint_vecs_hands"
 HANDS_JOINTS_DIR = "new_joints_hands"
+HANDS_MEAN_FILE = "Mean_hands.npy"
+HANDS_STD_FILE = "Std_hands.npy"
 #: Hidden folder of the converter's run state inside an output folder.
 STATE_DIR = ".motionkit"
 #: Splits with a list of their own (``{split}.txt``).

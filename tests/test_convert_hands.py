@@ -49,6 +49,28 @@ def test_humanml3d_hands_are_the_623_of_the_52_joints_and_their_body_is_the_263(
     assert "BODY_HANDS52" in json.dumps(manifest)
 
 
+def test_the_data_reader_reads_the_hands_folder_with_its_own_statistics(hml_hands):
+    from motionkit.data import ConvertedFolder, MotionWindows, training_std
+    from motionkit.features import mean_std
+
+    out, _ = hml_hands
+    names = sorted(p.stem for p in (out / "new_joint_vecs_hands").glob("*.npy"))
+    mean, std = mean_std([np.load(out / "new_joint_vecs_hands" / f"{n}.npy") for n in names], spec=BODY_HANDS52)
+    np.testing.assert_array_equal(np.load(out / "Mean_hands.npy"), mean)  # HumanML3D: every clip
+    np.testing.assert_array_equal(np.load(out / "Std_hands.npy"), std)
+    folder = ConvertedFolder(out, hands=True)
+    assert folder.dim == 623 and folder.skeleton is BODY_HANDS52
+    assert folder.load_joints(names[0]).shape[1:] == (52, 3)
+    windows = MotionWindows(folder, split="all", feat_bias=5.0, allow_missing_text=True)
+    window = windows.item(0, np.random.default_rng(0))
+    assert window.motion.shape == (196, 623)
+    biased = training_std(std, feat_bias=5.0)
+    np.testing.assert_array_equal(biased[[0, 3, 619, 622]], std[[0, 3, 619, 622]] / np.float32(5.0))
+    np.testing.assert_array_equal(biased[4:619], std[4:619])
+    # The 263 of the same folder is read as before.
+    assert ConvertedFolder(out).dim == 263
+
+
 def test_beat_hands_need_the_smplx_model(beat_root, tmp_path):  # noqa: F811
     result = CliRunner().invoke(cli, ["convert", "beat", str(beat_root), str(tmp_path / "out"), "-j", "1", "-q",
                                       "--no-audio", "--hands"])
@@ -102,6 +124,11 @@ def test_convert_kit_reproduces_text_to_motion_and_refuses_a_missing_target(tmp_
     mean, std = mean_std([np.load(out / "new_joint_vecs" / f"{n}.npy") for n in ("00012", "03950")], spec=spec)
     np.testing.assert_array_equal(np.load(out / "Mean.npy"), mean)
     np.testing.assert_array_equal(np.load(out / "Std.npy"), std)
+    from motionkit.data import ConvertedFolder
+
+    folder = ConvertedFolder(out, fps=12.5)  # KIT-ML: 251 channels, 21 joints in mm, 12.5 FPS
+    assert folder.dim == 251 and folder.load_joints("00012").shape[1:] == (21, 3)
+    assert folder.split_ids("all") == ["00012", "03950"]
     # A rerun keeps what is there; without 03950_gt the target must be named.
     again = CliRunner().invoke(cli, ["convert", "kit", str(root), str(out), "-q"])
     assert "0 converted, 2 already done" in again.output

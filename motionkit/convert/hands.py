@@ -23,11 +23,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..body.kinematics import forward_kinematics
-from ..folder_layout import HANDS_FEATURES_DIR, HANDS_JOINTS_DIR, HML_FPS
+from ..folder_layout import (ALL_LIST, HANDS_FEATURES_DIR, HANDS_JOINTS_DIR, HANDS_MEAN_FILE, HANDS_STD_FILE,
+                             HML_FPS)
 from ..skeleton_spec import BODY_HANDS52, smplx_body_hand_joints
 from .dataset import Clip, InputError, Motion
 
-__all__ = ["hand_arrays", "HANDS_LAYOUT", "HANDS_OPTIONS", "BeatBodyHandsLoader"]
+__all__ = ["hand_arrays", "hands_statistics", "HANDS_LAYOUT", "HANDS_OPTIONS", "BeatBodyHandsLoader"]
 
 #: Manifest descriptions of the two folders.
 HANDS_LAYOUT = {
@@ -86,3 +87,33 @@ class BeatBodyHandsLoader:
         arrays = hand_arrays(smplx_body_hand_joints(joints55), motion.fps, resample_method=self.resample)
         return Motion(joints=motion.joints, fps=motion.fps, captions=motion.captions,
                       extra_arrays={**motion.extra_arrays, **arrays})
+
+
+def hands_statistics(out, statistics_split: str = "train") -> int:
+    """Write ``Mean_hands.npy`` / ``Std_hands.npy`` of a converted folder's body + hands features.
+
+    The same clips as the runner's ``Mean.npy``: the train split (every listed
+    clip when it is empty), or every clip for ``statistics_split="all"``
+    (HumanML3D); :func:`~motionkit.features.mean_std` with the body + hands
+    groups.  Returns the number of clips used (0: nothing written).
+    """
+    from pathlib import Path
+
+    from ..features import mean_std
+    from ..io import load_npy, save_npy
+
+    out = Path(out)
+    available = {p.stem for p in (out / HANDS_FEATURES_DIR).glob("*.npy")}
+
+    def listed(name):
+        path = out / name
+        return [line.strip() for line in path.read_text().splitlines() if line.strip()] if path.is_file() else []
+
+    ids = [] if statistics_split == "all" else [i for i in listed("train.txt") if i in available]
+    ids = ids or [i for i in listed(ALL_LIST) if i in available] or sorted(available)
+    if not ids:
+        return 0
+    mean, std = mean_std([load_npy(out / HANDS_FEATURES_DIR / f"{i}.npy") for i in ids], spec=BODY_HANDS52)
+    save_npy(out / HANDS_MEAN_FILE, mean)
+    save_npy(out / HANDS_STD_FILE, std)
+    return len(ids)

@@ -28,8 +28,8 @@ from pathlib import Path
 import numpy as np
 
 from ..exceptions import MotionkitError, ParameterError
-from ..folder_layout import FEATURES_DIR, JOINTS_DIR, MANIFEST_FILE, MEAN_FILE, STD_FILE
-from ..io import load_npy, save_json, save_npy
+from ..folder_layout import ALL_LIST, FEATURES_DIR, JOINTS_DIR, MANIFEST_FILE, MEAN_FILE, STD_FILE
+from ..io import load_npy, save_json, save_npy, save_text
 from ..skeleton_spec import KIT21, with_target
 from .output_folder import OutputLock, check_real_folders, prepare_output
 
@@ -139,6 +139,8 @@ def _statistics(out: Path, spec, result: KitResult) -> None:
     from ..features import mean_std
 
     names = sorted(set(result.converted) | set(result.skipped))
+    # KIT-ML's own train/val/test lists are not derived from the joints: copy them in; all.txt lists every clip.
+    save_text(out / ALL_LIST, "".join(f"{name}\n" for name in names))
     if names:
         mean, std = mean_std([load_npy(out / FEATURES_DIR / f"{n}.npy") for n in names], spec=spec)
         save_npy(out / MEAN_FILE, mean)

@@ -25,9 +25,13 @@ from ..exceptions import ParameterError
 from ..io import read_npy_header
 from ..util import valid_finite
 from .captions import Caption, read_captions
-from .normalization import N_FEATURES, _valid_stats
+from .normalization import _valid_stats
 
-from ..folder_layout import AUDIO_DIR, FEATURES_DIR, HML_FPS, JOINTS_DIR, TEXTS_DIR  # noqa: F401 (re-exported)
+from ..folder_layout import (  # noqa: F401 (re-exported)
+    AUDIO_DIR, FEATURES_DIR, HANDS_FEATURES_DIR, HANDS_JOINTS_DIR, HANDS_MEAN_FILE, HANDS_STD_FILE, HML_FPS,
+    JOINTS_DIR, TEXTS_DIR,
+)
+from ..skeleton_spec import spec_for_dim
 
 
 def npy_header(path: Path) -> tuple[tuple[int, ...], np.dtype]:
@@ -69,7 +73,12 @@ class ConvertedFolder:
     fps : float, keyword-only
         Frame rate of the arrays, used to turn caption spans (seconds) into
         frames.  HumanML3D-layout folders are 20 FPS; when ``manifest.json``
-        has a numeric ``"fps"`` entry it must agree.
+        has a numeric ``"fps"`` entry it must agree (``convert kit``: 12.5).
+    hands : bool, keyword-only
+        Read the body + hands features of ``convert ... --hands``
+        (``new_joint_vecs_hands/``, ``Mean_hands.npy`` / ``Std_hands.npy``)
+        instead of the 263.  The feature size (263, 251 KIT-ML, 623) is the
+        statistics' length (:attr:`dim`, :attr:`skeleton`).
 
     Attributes
     ----------
@@ -94,13 +103,17 @@ class ConvertedFolder:
     >>> features = folder.load_features(ids[0])  # (T, 263)      # doctest: +SKIP
     """
 
-    def __init__(self, root, *, fps: float = HML_FPS):
+    def __init__(self, root, *, fps: float = HML_FPS, hands: bool = False):
         self.root = Path(root)
+        # ``hands``: the body + hands features of ``convert ... --hands`` (new_joint_vecs_hands/, Mean_hands.npy).
+        self.features_dir = HANDS_FEATURES_DIR if hands else FEATURES_DIR
+        self.joints_dir = HANDS_JOINTS_DIR if hands else JOINTS_DIR
+        mean_file, std_file = (HANDS_MEAN_FILE, HANDS_STD_FILE) if hands else ("Mean.npy", "Std.npy")
         if not self.root.is_dir():
             raise ParameterError(f"converted folder {self.root} does not exist or is not a folder")
         missing = [
             name
-            for name in (FEATURES_DIR, "Mean.npy", "Std.npy")
+            for name in (self.features_dir, mean_file, std_file)
             if not (self.root / name).exists()
         ]
         if missing:
@@ -114,12 +127,15 @@ class ConvertedFolder:
                 f"{self.root} has no split list: expected at least one of train.txt, val.txt, "
                 "test.txt, all.txt (bare ids, one per line)"
             )
-        mean = np.load(self.root / "Mean.npy", allow_pickle=False)
-        std = np.load(self.root / "Std.npy", allow_pickle=False)
+        mean = np.load(self.root / mean_file, allow_pickle=False)
+        std = np.load(self.root / std_file, allow_pickle=False)
         try:
             self.mean, self.std = _valid_stats(mean, std)
         except ParameterError as error:
-            raise ParameterError(f"{self.root}: Mean.npy/Std.npy: {error}") from None
+            raise ParameterError(f"{self.root}: {mean_file}/{std_file}: {error}") from None
+        #: Channels per frame, from the statistics: 263 (HumanML3D), 251 (KIT-ML) or 623 (body + hands).
+        self.dim = int(self.mean.shape[0])
+        self.skeleton = spec_for_dim(self.dim)
         manifest_path = self.root / "manifest.json"
         self.manifest = {}
         if manifest_path.is_file():
@@ -192,10 +208,10 @@ class ConvertedFolder:
 
     # -- paths and shapes ----------------------------------------------------
     def features_path(self, clip_id: str) -> Path:
-        return self.root / FEATURES_DIR / f"{clip_id}.npy"
+        return self.root / self.features_dir / f"{clip_id}.npy"
 
     def joints_path(self, clip_id: str) -> Path:
-        return self.root / JOINTS_DIR / f"{clip_id}.npy"
+        return self.root / self.joints_dir / f"{clip_id}.npy"
 
     def audio_path(self, clip_id: str) -> Path:
         return self.root / AUDIO_DIR / f"{clip_id}.npy"
@@ -204,13 +220,13 @@ class ConvertedFolder:
         return self.root / TEXTS_DIR / f"{clip_id}.txt"
 
     def features_shape(self, clip_id: str) -> tuple[int, ...]:
-        """Shape of ``new_joint_vecs/{id}.npy`` (header only), checked to be (T, 263)."""
+        """Shape of ``new_joint_vecs/{id}.npy`` (header only), checked to be (T, 263) (``(T, dim)``)."""
         path = self.features_path(clip_id)
         if not path.is_file():
             raise ParameterError(f"features of clip {clip_id!r} not found: {path}")
         shape, dtype = npy_header(path)
-        if len(shape) != 2 or shape[1] != N_FEATURES or shape[0] < 1:
-            raise ParameterError(f"{path} must have shape (T, {N_FEATURES}), got {shape}")
+        if len(shape) != 2 or shape[1] != self.dim or shape[0] < 1:
+            raise ParameterError(f"{path} must have shape (T, {self.dim}), got {shape}")
         if not np.issubdtype(dtype, np.floating):
             raise ParameterError(f"{path} must hold floating-point numbers, got dtype {dtype}")
         return shape
@@ -236,13 +252,14 @@ class ConvertedFolder:
         return features
 
     def load_joints(self, clip_id: str) -> np.ndarray:
-        """Joint positions of a clip, shape (T, 22, 3), metres, float32."""
+        """Joint positions of a clip, shape (T, 22, 3), metres, float32 (KIT-ML: (T, 21, 3) mm; hands: 52)."""
         path = self.joints_path(clip_id)
         if not path.is_file():
             raise ParameterError(f"joints of clip {clip_id!r} not found: {path}")
         joints = np.load(path, allow_pickle=False)
-        if joints.ndim != 3 or joints.shape[1:] != (22, 3):
-            raise ParameterError(f"{path} must have shape (T, 22, 3), got {joints.shape}")
+        n_joints = self.skeleton.n_joints
+        if joints.ndim != 3 or joints.shape[1:] != (n_joints, 3):
+            raise ParameterError(f"{path} must have shape (T, {n_joints}, 3), got {joints.shape}")
         return joints.astype(np.float32, copy=False)
 
     def load_audio(self, clip_id: str) -> np.ndarray:

@@ -28,14 +28,29 @@ FEAT_BIAS_SLICES = (slice(ROOT_ROT_VELOCITY.start, ROOT_HEIGHT.stop), FOOT_CONTA
 
 #: Channels per frame (the name the folder reader uses).
 N_FEATURES = HML263_DIM
+#: Channels per frame of every shipped skeleton's features (HumanML3D 263, KIT-ML 251, body + hands
+#: 623; :mod:`motionkit.skeleton_spec`): the statistics' length says which one a folder holds.
+FEATURE_DIMS = (HML263_DIM, 251, 623)
 
 
-def _valid_stats(mean, std) -> tuple[np.ndarray, np.ndarray]:
+def _dim_of(array) -> int:
+    """The feature size ``array`` (stats or features, last axis) belongs to; 263 when it is none of them."""
+    shape = tuple(getattr(array, "shape", np.shape(array)))
+    return shape[-1] if shape and shape[-1] in FEATURE_DIMS else N_FEATURES
+
+
+def feat_bias_slices(dim: int = N_FEATURES) -> tuple:
+    """The root ``[0:4]`` and foot-contact (last 4) channels of ``dim``-channel features."""
+    return FEAT_BIAS_SLICES if dim == N_FEATURES else (slice(0, 4), slice(dim - 4, dim))
+
+
+def _valid_stats(mean, std, dim=None) -> tuple[np.ndarray, np.ndarray]:
     mean = np.asarray(mean, dtype=np.float32)
     std = np.asarray(std, dtype=np.float32)
-    if mean.shape != (N_FEATURES,) or std.shape != (N_FEATURES,):
+    dim = (mean.shape[0] if mean.ndim == 1 and mean.shape[0] in FEATURE_DIMS else N_FEATURES) if dim is None else dim
+    if mean.shape != (dim,) or std.shape != (dim,):
         raise ParameterError(
-            f"mean and std must have shape ({N_FEATURES},), got {mean.shape} and {std.shape}"
+            f"mean and std must have shape ({dim},), got {mean.shape} and {std.shape}"
         )
     valid_finite(mean, "mean")
     valid_finite(std, "std")
@@ -54,9 +69,10 @@ def training_std(std, *, feat_bias: float = 1.0) -> np.ndarray:
     Parameters
     ----------
     std : array_like, shape (263,)
-        Dataset std (``Std.npy``).
+        Dataset std (``Std.npy``); (251,) KIT-ML or (623,) body + hands.
     feat_bias : float, keyword-only
-        Divisor of the :data:`FEAT_BIAS_SLICES` channels of ``std``; 1 leaves
+        Divisor of the :data:`FEAT_BIAS_SLICES` channels of ``std`` (root and
+        foot contacts: the first and last 4 of any skeleton's); 1 leaves
         ``std`` unchanged.
 
     Returns
@@ -65,34 +81,36 @@ def training_std(std, *, feat_bias: float = 1.0) -> np.ndarray:
         A new array.
     """
     std = np.array(std, dtype=np.float32)
-    if std.shape != (N_FEATURES,):
-        raise ParameterError(f"std must have shape ({N_FEATURES},), got {std.shape}")
+    dim = _dim_of(std) if std.ndim == 1 else N_FEATURES
+    if std.shape != (dim,):
+        raise ParameterError(f"std must have shape ({dim},), got {std.shape}")
     feat_bias = float(feat_bias)
     if not np.isfinite(feat_bias) or feat_bias <= 0:
         raise ParameterError(f"feat_bias must be a positive number, got {feat_bias!r}")
-    for channels in FEAT_BIAS_SLICES:
+    for channels in feat_bias_slices(dim):
         std[channels] = std[channels] / np.float32(feat_bias)
     return std
 
 
 def _stats_like(xp, features, mean, std):
     """``mean``, ``std`` validated, in the namespace, dtype and device of tensor ``features``."""
-    stats = []
+    stats, dim = [], int(features.shape[-1])
     for name, value in (("mean", mean), ("std", std)):
         if namespace(value)[1]:
-            value = asarray_like(xp, _valid_stats(mean, std)[name == "std"], features)
-        elif tuple(value.shape) != (N_FEATURES,):
-            raise ParameterError(f"{name} must have shape ({N_FEATURES},), got {tuple(value.shape)}")
+            value = asarray_like(xp, _valid_stats(mean, std, dim)[name == "std"], features)
+        elif tuple(value.shape) != (dim,):
+            raise ParameterError(f"{name} must have shape ({dim},), got {tuple(value.shape)}")
         stats.append(value)
     return stats
 
 
 def _affine_inputs(features, mean, std, name):
-    """(xp, is_numpy, features, mean, std) validated for either direction."""
+    """(xp, is_numpy, features, mean, std) validated for either direction (263, or a shipped skeleton's size)."""
     xp, is_numpy = namespace(features)
     if is_numpy:
-        return (xp, True, valid_features(features, dim=N_FEATURES, name=name)) + _valid_stats(mean, std)
-    features = valid_tensor(features, name=name, min_ndim=2, last_dim=N_FEATURES)
+        mean, std = _valid_stats(mean, std)
+        return (xp, True, valid_features(features, dim=mean.shape[0], name=name)) + (mean, std)
+    features = valid_tensor(features, name=name, min_ndim=2, last_dim=_dim_of(features))
     return (xp, False, features) + tuple(_stats_like(xp, features, mean, std))
 
 

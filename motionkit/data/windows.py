@@ -18,7 +18,7 @@ from ..exceptions import ParameterError
 from ..util import valid_int
 from .captions import Caption
 from .folder import ConvertedFolder
-from .normalization import N_FEATURES, training_std
+from .normalization import training_std
 
 
 class _FieldsAsMapping(Mapping):
@@ -363,7 +363,7 @@ class MotionWindows:
             raise ParameterError(f"{self.folder.features_path(clip.clip_id)} has NaN or inf values")
         if self.normalize:
             window = (window - self.mean) / self.std
-        motion = np.zeros((self.max_frames, N_FEATURES), dtype=np.float32)
+        motion = np.zeros((self.max_frames, self.folder.dim), dtype=np.float32)
         motion[:length] = window
         mask = np.zeros(self.max_frames, dtype=bool)
         mask[:length] = True
