@@ -223,3 +223,21 @@ def test_mirrored_features_decode_to_mirrored_joints_for_every_skeleton(kit_spec
     mirrored = mirror_features(features)
     np.testing.assert_array_equal(mirrored[:, ric.start + 3 * 21: ric.start + 3 * 22],
                                   features[:, ric.start + 3 * 36: ric.start + 3 * 37] * [-1, 1, 1])
+
+
+def test_render_input_reads_other_skeletons_and_draws_the_fingers(kit_spec, amass000021):
+    from motionkit.viz.motion_input import motion_from_array
+    from motionkit.viz.scene import CHAIN_COLOURS, FINGER_COLOURS, build_scene
+
+    hands = joints_to_features(amass000021[:30], BODY_HANDS52)
+    motion = motion_from_array(hands)
+    assert motion.spec is BODY_HANDS52 and motion.joints.shape == (29, 52, 3)
+    np.testing.assert_array_equal(motion.contacts, hands[:, -4:] > 0.5)
+    kit = joints_to_features(kit_from_smpl(amass000021)[:30], kit_spec)
+    drawn = motion_from_array(kit)
+    np.testing.assert_allclose(drawn.joints, features_to_joints(kit.astype(np.float32), kit_spec) / 1000.0)
+    assert motion_from_array(kit_from_smpl(amass000021)).joints.max() < 3.0  # KIT joints in mm, drawn in metres
+    panel = build_scene([motion]).panels[0]
+    colours = [line.get_color() for line in panel.chains]
+    assert len(colours) == 15 and tuple(colours[:5]) == CHAIN_COLOURS  # the body as before
+    assert colours[5:10] == [FINGER_COLOURS["left"]] * 5 and colours[10:] == [FINGER_COLOURS["right"]] * 5
