@@ -32,6 +32,7 @@ from hypothesis.extra import numpy as hnp  # noqa: E402
 
 import motionkit.features as features  # noqa: E402
 import motionkit.metrics as metrics  # noqa: E402
+import motionkit.skeleton_spec as skeleton_spec  # noqa: E402
 from motionkit import ParameterError  # noqa: E402
 from motionkit.features.stillness import speed_range  # noqa: E402
 
@@ -165,6 +166,15 @@ CASES = [
     Case("foot_contacts", TWO(motion_arrays(joints=(22,))), lambda x: features.foot_contacts(x)),
     Case("mean_std", TWO(motion_arrays(last=263)), lambda x: features.mean_std([x])),
     Case("split_hml263", TWO(motion_arrays(last=263)), lambda x: features.split_hml263(x), _splits_back, views=True),
+    # Issue 23: the same recipe on other skeletons (body + hands 623, KIT-ML 251).
+    Case("joints_to_features", TWO(motion_arrays(joints=(52,))),
+         lambda x: features.joints_to_features(x, skeleton_spec.BODY_HANDS52)),
+    Case("features_to_joints", TWO(motion_arrays(last=623)),
+         lambda x: features.features_to_joints(x, skeleton_spec.BODY_HANDS52)),
+    Case("split_features", TWO(motion_arrays(last=251)),
+         lambda x: features.split_features(x, skeleton_spec.KIT21), views=True),
+    Case("body_channels", TWO(st.one_of(st.integers(-5, 60), st.floats(allow_nan=True))),
+         lambda n: features.body_channels(skeleton_spec.BODY_HANDS52, n)),
     Case("fid", feature_pairs(), lambda a, b: metrics.fid(a, b), _is_float),
     Case("frechet_distance", TWO(arrays(), arrays(), arrays(), arrays()),
          lambda m1, s1, m2, s2: metrics.frechet_distance(m1, s1, m2, s2), _is_float),

@@ -150,8 +150,11 @@ def body_channels(spec: SkeletonSpec, n_body: int = HML_NUM_JOINTS) -> np.ndarra
     >>> len(channels), int(channels[67]), int(channels[193]), int(channels[-1])
     (263, 157, 463, 622)
     """
+    from ..util import valid_int
+
     groups = layout(spec)
-    if not 2 <= n_body <= spec.n_joints:
+    n_body = valid_int(n_body, name="n_body", minimum=2)
+    if n_body > spec.n_joints:
         raise ParameterError(f"n_body must lie in [2, {spec.n_joints}], got {n_body}")
     parts = [np.arange(0, 4),
              np.arange(groups["ric_positions"].start, groups["ric_positions"].start + 3 * (n_body - 1)),
