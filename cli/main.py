@@ -24,7 +24,7 @@ def _register() -> None:
     # Imported here so that ``motionkit --help`` lists every command while each
     # module stays independent of the others.
     from . import (convert_cmd, demo_cmd, eval_cmd, export_cmd, features_cmd, fit_cmd, humanml3d_cmd,
-                   mirror_cmd, plot_cmd, render_cmd)
+                   mirror_cmd, plot_cmd, render_cmd, study_cmd)
 
     features_cmd.features.add_command(mirror_cmd.mirror)
     convert_cmd.convert.add_command(humanml3d_cmd.convert_humanml3d)
@@ -36,6 +36,7 @@ def _register() -> None:
     cli.add_command(plot_cmd.plot)
     cli.add_command(fit_cmd.fit)
     cli.add_command(export_cmd.export)
+    cli.add_command(study_cmd.study)
 
 
 _register()
