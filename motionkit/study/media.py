@@ -5,8 +5,8 @@ A pair is drawn once by motionkit's stick-figure renderer
 limits for both panels); each frame goes to two encoders, the second with the
 two panel halves swapped, so the ``a | b`` and ``b | a`` videos show exactly
 the same pictures.  Nothing in a video names a method: no titles (the text is
-on the page), both motions cut to the same number of frames (the frame
-counters agree), and the files carry no metadata but the encoder's.
+on the page), no frame counter, both motions cut to the same number of frames,
+and the files carry no metadata but the encoder's.
 
 The camera is not the first motion's facing (that would favour whichever
 method is drawn first): it faces the ground truth's first frame when there is
@@ -71,6 +71,7 @@ def _scene(left, right, *, fps, view, panel_pixels, facing):
     elevation, offset = VIEWS[view]
     for panel in scene.panels:  # before the first draw, so the background is drawn with this camera
         panel.ax.view_init(elev=elevation, azim=facing + offset)
+        panel.counter.set_visible(False)  # the page has the player's clock; text is the costliest artist
     return scene
 
 
@@ -88,6 +89,26 @@ def _encode_both(scene, straight: Path, swapped: Path) -> None:
     finally:
         for writer in writers:
             writer.close()
+
+
+def _mux_both(silent, outputs, music, *, duration: float, offset: float, folder: Path) -> None:
+    """Mux the same music into both silent videos: decoded and cut once, one ffmpeg run for both
+    (the sample handling of :func:`motionkit.viz.video.mux_audio`)."""
+    from ..viz.video import AUDIO_RATE, _run, _write_wav, decode_audio
+
+    samples = decode_audio(music)
+    start = int(round(offset * AUDIO_RATE))
+    samples = samples[start:] if start >= 0 else np.concatenate([np.zeros(-start, np.float32), samples])
+    samples = samples[: int(round(duration * AUDIO_RATE))].astype(np.float64)
+    if samples.size == 0:
+        raise ParameterError(f"{music}: no audio left after an offset of {offset} s")
+    wav = folder / "music.wav"
+    _write_wav(wav, samples, AUDIO_RATE)
+    args = ["-y", "-i", str(silent[0]), "-i", str(silent[1]), "-i", str(wav)]
+    for index, out in enumerate(outputs):
+        args += ["-map", f"{index}:v:0", "-map", "2:a:0", "-c:v", "copy", "-c:a", "aac", "-b:a", "160k",
+                 "-map_metadata", "-1", "-f", "mp4", str(out)]
+    _run(args, f"muxing {music}")
 
 
 def render_both_orders(left, right, straight, swapped, *, fps: float = 20.0, view: str = "iso",
@@ -113,8 +134,6 @@ def render_both_orders(left, right, straight, swapped, *, fps: float = 20.0, vie
     music_offset : float
         Music time (s) at the first frame.
     """
-    from ..viz.video import mux_audio
-
     if left.joints.shape[0] != right.joints.shape[0]:
         raise ParameterError("the two motions of a study video must have the same number of frames")
     scene = _scene(left, right, fps=fps, view=view, panel_pixels=panel_pixels, facing=facing)
@@ -122,9 +141,9 @@ def render_both_orders(left, right, straight, swapped, *, fps: float = 20.0, vie
     with tempfile.TemporaryDirectory(prefix="motionkit-study-") as folder:
         silent = (Path(folder) / "straight.mp4", Path(folder) / "swapped.mp4")
         _encode_both(scene, *silent)
-        for video, out in zip(silent, outputs):
-            if music is None:
+        if music is None:
+            for video, out in zip(silent, outputs):
                 shutil.copyfile(video, out)
-            else:
-                mux_audio(video, music, out, duration=scene.frames / fps, offset=music_offset)
+        else:
+            _mux_both(silent, outputs, music, duration=scene.frames / fps, offset=music_offset, folder=Path(folder))
     return outputs
