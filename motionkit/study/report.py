@@ -106,6 +106,26 @@ def _chart(result: dict) -> str:
     return f'<img class="chart" alt="win rates with intervals" src="{_png_data_uri(figure)}">'
 
 
+def _cells(rows, *, files: bool = False) -> list:
+    """Rows as display cells: p-values in scientific notation (4 decimals would show 0.0000),
+    counts as integers, files by name (the full paths are in the JSON)."""
+    from pathlib import Path
+
+    shown = []
+    for row in rows:
+        cells = {}
+        for name, value in row.items():
+            if name.startswith("p_sign") and isinstance(value, float):
+                value = f"{value:.3g}"
+            elif name == "file" and files:
+                value = Path(value).name
+            elif isinstance(value, (int, float)) and not isinstance(value, bool):
+                value = f"{value:.4f}" if isinstance(value, float) else str(value)
+            cells[name] = value
+        shown.append(cells)
+    return shown
+
+
 def score_html(result: dict, *, title: str = "motionkit user study") -> str:
     """The score as one self-contained HTML page (the look of ``eval --format html``)."""
     import pandas as pd
@@ -113,19 +133,23 @@ def score_html(result: dict, *, title: str = "motionkit user study") -> str:
     # The look of the evaluation report: its style, sorter, table and provenance helpers.
     from ..viz.html_report import _SORTER, _STYLE, _provenance, _table
 
-    paper = pd.DataFrame([[result["info"]["method_a"]] + [_percent(r["win_rate"]) for r in result["per_question"]]],
-                         columns=[f"Method (win rate vs {result['info']['method_b']})"]
-                         + [r["aspect"] for r in result["per_question"]])
-    body = [f"<h1>{html.escape(title)}</h1>", "<h2>Win rates</h2>", _table(paper, sortable=False, table_id="paper"),
-            _chart(result), "<h2>Per question</h2>",
-            _table(pd.DataFrame(result["per_question"]), sortable=False, table_id="per-question"),
-            "<h2>Raters</h2>", _table(pd.DataFrame(list(result["summary"].items()), columns=["raters", "count"]),
-                                      sortable=False, table_id="summary"),
-            _table(pd.DataFrame(result["per_rater"]), sortable=True, table_id="per-rater")]
+    def table(rows, table_id, sortable=False, files=False, columns=None):
+        frame = pd.DataFrame(_cells(rows, files=files), columns=columns)
+        return _table(frame, sortable=sortable, table_id=table_id)
+
+    info = result["info"]
+    paper = [{f"Method (win rate vs {info['method_b']})": info["method_a"],
+              **{r["aspect"]: _percent(r["win_rate"]) for r in result["per_question"]}}]
+    summary = [{"raters": name, "count": f"{value:.3f}" if isinstance(value, float) else str(value)}
+               for name, value in result["summary"].items()]
+    body = [f"<h1>{html.escape(title)}</h1>", "<h2>Win rates</h2>", table(paper, "paper"), _chart(result),
+            f'<p class="small">{html.escape(info["interval"])}; {html.escape(info["sign_test"])}.</p>',
+            "<h2>Per question</h2>", table(result["per_question"], "per-question"),
+            "<h2>Raters</h2>", table(summary, "summary"), table(result["per_rater"], "per-rater", True, True)]
     if result["invalid"]:
-        body.append(_table(pd.DataFrame(result["invalid"]), sortable=False, table_id="invalid"))
-    body += ["<h2>Per clip</h2>", _table(pd.DataFrame(result["per_clip"]), sortable=True, table_id="per-clip")]
-    provenance = pd.DataFrame([(k, str(v)) for k, v in _provenance(result["info"]).items()], columns=["setting", "value"])
-    body += ["<h2>Provenance</h2>", _table(provenance, sortable=False, table_id="provenance")]
+        body.append(table(result["invalid"], "invalid", files=True))
+    body += ["<h2>Per clip</h2>", table(result["per_clip"], "per-clip", True)]
+    provenance = [{"setting": k, "value": str(v)} for k, v in _provenance(info).items()]
+    body += ["<h2>Provenance</h2>", table(provenance, "provenance")]
     return (f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8"><title>{html.escape(title)}</title>'
             f"<style>{_STYLE}</style></head><body>\n" + "\n".join(body) + f"\n<script>{_SORTER}</script></body></html>\n")
