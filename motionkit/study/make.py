@@ -16,7 +16,6 @@ when complete.  An existing ``OUT`` is refused unless it is an empty folder, or
 from __future__ import annotations
 
 import datetime
-import json
 import os
 import secrets
 import shutil
@@ -29,6 +28,7 @@ from .. import __version__
 from ..exceptions import ParameterError
 from ..io import save_json, save_text
 from ..util import sha256_file, valid_fps, valid_int
+from .answers import MAX_KEY_BYTES, read_json
 from .inputs import collect_clips
 from .media import frozen_copy, load_pair, pair_facing, render_both_orders
 from .page import study_page
@@ -70,8 +70,8 @@ def _check_out(out: Path, overwrite: bool, inputs) -> None:
         if not overwrite:
             raise ParameterError(f"{out} exists and is not empty (use --overwrite to replace a study folder)")
         try:
-            previous = json.loads((out / "key.json").read_text(encoding="utf-8"))
-        except (OSError, ValueError):
+            previous = read_json(out / "key.json", max_bytes=MAX_KEY_BYTES)
+        except ParameterError:
             previous = None
         if not isinstance(previous, dict) or previous.get("format") != KEY_FORMAT:
             raise ParameterError(f"{out} is not a study folder written by motionkit study make; refusing to replace it")

@@ -23,11 +23,19 @@ from .plan import PAGE_FORMAT, StudyPlan
 __all__ = ["page_data", "study_page", "DEFAULT_INSTRUCTIONS"]
 
 DEFAULT_INSTRUCTIONS = (
-    "Each screen shows two motions side by side, with the same music (and text, if any).",
+    "Each screen shows two motions side by side{context}.",
     "Watch the video, then answer every question by choosing the left or the right motion. "
     "There are no right answers: choose what you see, even when the difference is small.",
     "At the end, download your answers and send the file to the person running the study.",
 )
+
+
+def _context(plan: StudyPlan) -> str:
+    music = any(c.music is not None for c in plan.clips.values())
+    text = any(t.text for t in plan.trials)
+    return {(True, True): ", with the music they dance to and the text they were made from",
+            (True, False): ", with the music they dance to", (False, True): ", with the text they were made from",
+            (False, False): ""}[music, text]
 
 
 def page_data(plan: StudyPlan, *, title: str, require_watch: bool) -> dict:
@@ -50,8 +58,9 @@ def _script_json(value) -> str:
 
 def study_page(plan: StudyPlan, *, title: str = "Which motion is better?", instructions=DEFAULT_INSTRUCTIONS,
                require_watch: bool = True) -> str:
-    """The page of ``plan`` as one HTML string (every text escaped)."""
-    paragraphs = "".join(f"<p>{html.escape(p)}</p>" for p in instructions)
+    """The page of ``plan`` as one HTML string (every text escaped; ``{context}`` in an instruction
+    becomes what the screens show besides the motions: the music, the text)."""
+    paragraphs = "".join(f"<p>{html.escape(p.replace('{context}', _context(plan)))}</p>" for p in instructions)
     data = _script_json(page_data(plan, title=title, require_watch=require_watch))
     return f"""<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8">
