@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from dataclasses import replace
 from pathlib import Path
 
@@ -18,6 +20,13 @@ from study_helpers import QUESTIONS
 def clips(count=6, gt=False):
     return [StudyClip(f"clipid{i}", Path(f"methodalpha/c{i}.npy"), Path(f"methodbeta/c{i}.npy"),
                       Path(f"truth/c{i}.npy") if gt else None, text=f"a person dances {i}") for i in range(count)]
+
+
+def test_import_is_light():
+    # the CLI group imports it for every command: no matplotlib, scipy or pandas until they are used
+    code = "import sys, motionkit.study; print([m for m in ('matplotlib', 'scipy', 'pandas') if m in sys.modules])"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"
 
 
 def test_questions_builtin_custom_and_refused():

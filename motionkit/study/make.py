@@ -30,7 +30,7 @@ from ..io import save_json, save_text
 from ..util import sha256_file, valid_fps, valid_int
 from .answers import MAX_KEY_BYTES, read_json
 from .inputs import collect_clips
-from .media import frozen_copy, load_pair, pair_facing, render_both_orders
+from .media import frozen_copy, load_one, load_pair, pair_facing, render_both_orders
 from .page import study_page
 from .plan import KEY_FORMAT, StudyPlan, plan_study
 
@@ -82,13 +82,11 @@ def _motions(plan: StudyPlan, trial, fps: float, kind: str, max_frames: int):
     clip = plan.clips[trial.clip]
     if trial.kind == "catch":
         source = {"gt": clip.gt, "a": clip.a, "b": clip.b}[trial.real]
-        real, _ = load_pair(source, source, fps=fps, kind=kind, max_frames=max_frames)
+        real = load_one(source, fps=fps, kind=kind, max_frames=max_frames)
         sides = {"real": real, "frozen": frozen_copy(real)}
         return sides[trial.videos[0].left], sides[trial.videos[0].right], real
     a, b = load_pair(clip.a, clip.b, fps=fps, kind=kind, max_frames=max_frames)
-    reference = None
-    if clip.gt is not None:
-        reference, _ = load_pair(clip.gt, clip.gt, fps=fps, kind=kind, max_frames=max_frames)
+    reference = None if clip.gt is None else load_one(clip.gt, fps=fps, kind=kind, max_frames=max_frames)
     sides = {"a": a, "b": b}
     return sides[trial.videos[0].left], sides[trial.videos[0].right], reference
 

@@ -26,20 +26,26 @@ import numpy as np
 
 from ..exceptions import ParameterError
 
-__all__ = ["load_pair", "frozen_copy", "pair_facing", "render_both_orders"]
+__all__ = ["load_one", "load_pair", "frozen_copy", "pair_facing", "render_both_orders"]
 
 
 def _cut(motion, frames: int):
     return replace(motion, joints=motion.joints[:frames], contacts=motion.contacts[:frames], title="")
 
 
-def load_pair(left_path, right_path, *, fps: float, kind: str = "auto", max_frames: Optional[int] = None):
-    """Two motions read for drawing, cut to their common length (at most ``max_frames``), untitled."""
+def load_one(path, *, fps: float, kind: str = "auto", max_frames: Optional[int] = None):
+    """One motion read for drawing, untitled, its first ``max_frames`` frames."""
     from ..viz.motion_input import load_motion
 
-    left = load_motion(left_path, fps=fps, kind=kind, title="")
-    right = load_motion(right_path, fps=fps, kind=kind, title="")
-    frames = min(left.joints.shape[0], right.joints.shape[0], max_frames or np.iinfo(np.int64).max)
+    motion = load_motion(path, fps=fps, kind=kind, title="")
+    return _cut(motion, min(motion.joints.shape[0], max_frames or np.iinfo(np.int64).max))
+
+
+def load_pair(left_path, right_path, *, fps: float, kind: str = "auto", max_frames: Optional[int] = None):
+    """Two motions read for drawing, cut to their common length (at most ``max_frames``), untitled."""
+    left = load_one(left_path, fps=fps, kind=kind, max_frames=max_frames)
+    right = load_one(right_path, fps=fps, kind=kind, max_frames=max_frames)
+    frames = min(left.joints.shape[0], right.joints.shape[0])
     return _cut(left, frames), _cut(right, frames)
 
 
