@@ -81,8 +81,9 @@ def make(a_dir, b_dir, gt_dir, music, texts, questions, out, a_name, b_name, see
                         music_offset=music_offset, repeats=repeats, catches=catches, pairs=pairs, ids=ids,
                         title=title, require_watch=require_watch, overwrite=overwrite, progress=_progress)
     kinds = [t.kind for t in folder.plan.trials]
+    catches = kinds.count("catch")
     click.echo(f"wrote {folder.out}: {len(kinds)} comparisons ({kinds.count('pair')} pairs, "
-               f"{kinds.count('repeat')} repeated, {kinds.count('catch')} attention checks), "
+               f"{kinds.count('repeat')} repeated, {catches} attention check{'' if catches == 1 else 's'}), "
                f"study {folder.plan.study_id}, seed {folder.plan.seed}", err=True)
     click.echo(f"give the raters: {folder.page.parent}/   keep: {folder.key}", err=True)
 
