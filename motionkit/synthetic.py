@@ -23,10 +23,12 @@ from pathlib import Path
 import numpy as np
 
 from .aist_names import music_tempo as music_bpm
+from .exceptions import ParameterError
 from .io import save_text
 
 __all__ = ["synthesize_dance", "click_track", "burst_track", "write_wav", "make_aist_corpus", "DEMO_MUSIC_IDS",
-           "walking", "turning", "standing", "jumping", "short_clip", "all_motions", "MOTION_FPS"]
+           "walking", "turning", "standing", "jumping", "short_clip", "all_motions", "MOTION_FPS",
+           "hard_smpl_motion", "HARD_MOTION_KINDS"]
 
 #: Music ids of the demo corpus (one per tempo family, incl. House's 5-BPM steps).
 DEMO_MUSIC_IDS = ("mBR0", "mPO2", "mHO3", "mJB5")
@@ -369,3 +371,75 @@ def all_motions() -> dict:
         "short2": short_clip(2),
         "short4": short_clip(4, seed=5),
     }
+
+
+#: Kinds of :func:`hard_smpl_motion`.
+HARD_MOTION_KINDS = ("spin", "jump", "floor", "straight")
+
+
+def _smooth_noise(rng: np.random.Generator, num_frames: int, scale: float, width: float) -> np.ndarray:
+    """Smooth per-joint rotation noise (num_frames, 24, 3): random knots, linearly interpolated."""
+    knots = max(2, int(num_frames / width) + 2)
+    values = rng.normal(0, scale, (knots, 24 * 3))
+    frames = np.linspace(0, num_frames - 1, knots)
+    noise = np.stack([np.interp(np.arange(num_frames), frames, values[:, k]) for k in range(24 * 3)], axis=1)
+    return noise.reshape(num_frames, 24, 3)
+
+
+def _hard_kind(kind: str, poses: np.ndarray, translation: np.ndarray, t: np.ndarray, rng) -> None:
+    """Set the kind-specific rotations of a noisy motion in place (root, legs, arms)."""
+    if kind == "spin":  # 2.5 turns per second about a wobbling axis, arms out
+        poses[:, 0, 1] = 2 * np.pi * 2.5 * t
+        poses[:, 0, [0, 2]] += 0.3 * np.sin(2 * np.pi * 0.7 * t)[:, None]
+        poses[:, 16, 2], poses[:, 17, 2] = -0.3, 0.3
+    elif kind == "jump":  # 0.5 m jumps with a tuck: hips and knees fold, arms swing overhead
+        phase = np.clip(np.sin(2 * np.pi * 1.2 * t), 0, None)
+        translation[:, 1] += 0.5 * phase
+        poses[:, [1, 2], 0] = -1.9 * phase[:, None]
+        poses[:, [4, 5], 0] = 2.5 * phase[:, None]
+        poses[:, 16, 2], poses[:, 17, 2] = -1.2 + 2.6 * phase, 1.2 - 2.6 * phase
+        poses[:, 0, 1] = np.pi * np.floor(1.2 * t)  # half a turn in the air
+    elif kind == "floor":  # rolling on the floor, upside down, legs spread and deep knee bends
+        poses[:, 0, 0] = np.pi / 2 + 1.4 * np.sin(2 * np.pi * 0.9 * t)
+        poses[:, 0, 2] = 2 * np.pi * 0.8 * t
+        translation[:, 1] = 0.25 + 0.05 * np.sin(2 * np.pi * 1.3 * t)
+        poses[:, 1, 2], poses[:, 2, 2] = 1.2 * np.sin(2 * np.pi * 1.1 * t), -1.2 * np.sin(2 * np.pi * 1.1 * t)
+        poses[:, [4, 5], 0] = 2.8 + 0.2 * np.sin(2 * np.pi * 1.7 * t)[:, None]
+    else:  # near-straight limbs: knees and elbows within 0.02 rad of straight, large swings above them
+        poses[:, [4, 5, 7, 8, 18, 19]] = rng.uniform(-0.02, 0.02, (len(t), 6, 3))
+        poses[:, 16, 2], poses[:, 17, 2] = -1.5 * np.cos(2 * np.pi * 0.8 * t), 1.5 * np.cos(2 * np.pi * 0.8 * t)
+        poses[:, [1, 2], 0] = 1.3 * np.sin(2 * np.pi * 0.6 * t)[:, None] * np.array([1, -1])
+        poses[:, 0, 1] = 2 * np.pi * 0.5 * t
+
+
+def hard_smpl_motion(kind: str, num_frames: int = 120, *, fps: float = 20.0, seed: int = 0):
+    """Seeded SMPL motions that are hard to fit: fast spins, jumps, floor work, near-straight limbs.
+
+    Parameters
+    ----------
+    kind : {"spin", "jump", "floor", "straight"}
+        ``spin``: 2.5 turns per second (45 degrees a frame at 20 FPS) about a
+        wobbling axis; ``jump``: 0.5 m jumps with hips and knees folded and a
+        half turn in the air; ``floor``: the body lying and upside down,
+        rolling, legs spread, knees bent to ~160 degrees; ``straight``: knees
+        and elbows within 0.02 rad of straight under large hip and shoulder
+        swings.  Smooth random rotations on every joint on top.
+    num_frames : int
+    fps : float
+    seed : int
+
+    Returns
+    -------
+    poses : np.ndarray, shape (num_frames, 24, 3)
+        SMPL axis-angle poses (radians), float64.
+    translation : np.ndarray, shape (num_frames, 3)
+        SMPL ``transl``, metres.
+    """
+    if kind not in HARD_MOTION_KINDS:
+        raise ParameterError(f"kind must be one of {HARD_MOTION_KINDS}, got {kind!r}")
+    rng = np.random.default_rng(seed)
+    t = np.arange(num_frames) / fps
+    poses = _smooth_noise(rng, num_frames, 0.25, width=0.3 * fps)
+    translation = np.cumsum(rng.normal(0, 0.01, (num_frames, 3)), axis=0) + [0.0, 0.9, 0.0]
+    _hard_kind(kind, poses, translation, t, rng)
+    return poses, translation

@@ -1,45 +1,68 @@
-"""Fit SMPL pose, orientation, translation (and optionally shape) to a joint motion.
+"""Fit SMPL pose, orientation, translation (and optionally shape) to a joint motion, frame by frame.
 
-Least squares over the whole sequence at once (``scipy.optimize.least_squares``,
-trust-region reflective with a sparse Jacobian):
+1. Closed-form IK (:mod:`motionkit.body.ik`): every frame's world rotations
+   from its bone directions (Kabsch for the pelvis and spine3, a twist-free
+   swing for the joints with one child).  Exact to rounding when the joints
+   come from a body with the fitted rest skeleton (SMPL-representable input).
+2. Frames still further than ``tolerance`` from their joints (another
+   skeleton, noise, a generated motion) get damped Newton steps on their own
+   least squares (:mod:`motionkit.body.refine`), all such frames in one batch,
+   then their rotations are taken again by the IK of the fitted joints (so the
+   twist convention is the IK's everywhere).
+3. With ``num_betas``: first the shape, by damped Newton steps of every
+   frame's pose and the shared ``betas`` together (:mod:`motionkit.body.shape_fit`),
+   then 1-2 for that shape.
 
-- data term: ``FK(theta_t, transl_t; betas) - x_t`` for the 22 joints (metres);
-- smoothness: ``smoothness * (q_{t+1} - q_t)`` for every pose and translation
-  parameter (radians, metres);
-- prior: ``prior * (q_t - q0_t)`` towards the warm start, which pins the
-  rotations the joints cannot see (twist about a bone).
-
-The warm start is the swing-only pose of the 263 representation's IK rotations
-(:func:`motionkit.body.warm_start.hml263_warm_start`).  The Jacobian is by
-finite differences over column groups found from its sparsity (joint ``k``'s
-rotation moves only its descendants in the same frame): each group is one
-vectorised FK of the whole sequence, so there is no per-frame Python loop.
+There is no temporal term: each frame is the best fit of its own joints, so a
+fast turn costs nothing and an exact frame stays exact.  The old solver's
+glitches came from its start (the 263's yaw-only, Gaussian-smoothed heading,
+90-180 degrees off the body on fast turns) that 10 evaluations of a
+whole-sequence trust-region solve could not leave (``docs/export.md``).
 """
 
 from __future__ import annotations
 
 import time
+import warnings
 from dataclasses import dataclass
 from typing import Literal, Optional
 
 import numpy as np
-import scipy.sparse
-from scipy.optimize import least_squares
+from array_api_compat import device
+from scipy.spatial.transform import Rotation
 from threadpoolctl import threadpool_limits
 
-from ..exceptions import ParameterError
+from ..exceptions import MissingDependencyError, ParameterError
 from ..skeleton import HML_NUM_JOINTS, T2M_PARENTS
 from ..util import valid_joints
+from .ik import CHILDREN, FITTED_JOINTS, joint_positions, local_rotations, path_matrix, world_rotations_ik
 from .kinematics import forward_kinematics
 from .model_files import BodyModel
+from .refine import refine_frames
 from .rest import SMPL_MALE_REST_JOINTS
-from .warm_start import BONE_OF_JOINT, hml263_warm_start
+from .shape_fit import fit_shape
 
-__all__ = ["SmplFit", "fit_smpl", "FITTED_JOINTS"]
+__all__ = ["SmplFit", "fit_smpl", "frame_ranges", "FITTED_JOINTS"]
 
-#: The 17 joints whose rotation moves at least one of the 22 joints (leaves excluded).
-FITTED_JOINTS = np.flatnonzero(BONE_OF_JOINT != 0)
-_PARAMS_PER_FRAME = 3 * len(FITTED_JOINTS) + 3
+#: Joint Newton steps of poses and shape at most (:func:`motionkit.body.shape_fit.fit_shape`).
+_SHAPE_STEPS = 50
+#: Frames the shape is fitted on at most (evenly spaced); the poses are then fitted on every frame.
+_SHAPE_FRAMES = 240
+_LEAVES = [joint for joint in range(HML_NUM_JOINTS) if not CHILDREN[joint]]
+
+
+def frame_ranges(frames) -> list:
+    """Runs of consecutive frame indices: ``[3, 4, 5, 9] -> [(3, 5), (9, 9)]``.
+
+    >>> frame_ranges([3, 4, 5, 9])
+    [(3, 5), (9, 9)]
+    """
+    frames = np.asarray(frames, dtype=np.int64).reshape(-1)
+    if not len(frames):
+        return []
+    breaks = np.flatnonzero(np.diff(frames) != 1)
+    starts, ends = np.r_[frames[0], frames[breaks + 1]], np.r_[frames[breaks], frames[-1]]
+    return [(int(a), int(b)) for a, b in zip(starts, ends)]
 
 
 @dataclass(frozen=True)
@@ -56,22 +79,52 @@ class SmplFit:
         Shape coefficients (empty unless the shape was fitted).
     rest_joints : np.ndarray, shape (22, 3)
         Rest joints of the fitted body.
-    joint_error_mm : np.ndarray, shape (22,)
-        Mean distance (mm) over frames between fitted and input joints.
+    errors_mm : np.ndarray, shape (T, 22)
+        Distance (mm) between each fitted joint (forward kinematics of the
+        returned parameters) and the input joint, per frame.
     frames_per_second : float
         Frames fitted per second of wall time.
+    refined_frames : int
+        Frames the closed-form IK did not place within the tolerance (refined
+        by Newton steps), in the last shape round.
     """
 
     poses: np.ndarray
     translation: np.ndarray
     betas: np.ndarray
     rest_joints: np.ndarray
-    joint_error_mm: np.ndarray
+    errors_mm: np.ndarray
     frames_per_second: float
+    refined_frames: int = 0
+
+    @property
+    def joint_error_mm(self) -> np.ndarray:
+        """Mean error of each joint over the frames (22,), mm."""
+        return self.errors_mm.mean(axis=0)
+
+    @property
+    def frame_error_mm(self) -> np.ndarray:
+        """Worst joint error of each frame (T,), mm."""
+        return self.errors_mm.max(axis=1)
 
     @property
     def mean_error_mm(self) -> float:
-        return float(self.joint_error_mm.mean())
+        return float(self.errors_mm.mean())
+
+    @property
+    def worst_error_mm(self) -> float:
+        """The worst frame-joint error, mm."""
+        return float(self.errors_mm.max())
+
+    @property
+    def worst(self) -> tuple:
+        """``(frame, joint)`` of the worst frame-joint error."""
+        frame, joint = np.unravel_index(int(np.argmax(self.errors_mm)), self.errors_mm.shape)
+        return int(frame), int(joint)
+
+    def frames_above(self, threshold_mm: float) -> np.ndarray:
+        """Indices of the frames whose worst joint is more than ``threshold_mm`` off."""
+        return np.flatnonzero(self.frame_error_mm > threshold_mm)
 
     def joints(self) -> np.ndarray:
         """The fitted 22 joints ``(T, 22, 3)`` (FK of the result), metres."""
@@ -81,69 +134,101 @@ class SmplFit:
         )
 
 
-def _descendants() -> np.ndarray:
-    """(22, 22) bool: ``[k, j]`` when joint j is k or below it."""
-    below = np.eye(HML_NUM_JOINTS, dtype=bool)
-    for joint in range(HML_NUM_JOINTS - 1, 0, -1):  # children after parents: accumulate upwards
-        below[T2M_PARENTS[joint]] |= below[joint]
-    return below
-
-
-def _sparsity(num_frames: int, num_betas: int) -> scipy.sparse.csr_matrix:
-    """Which residual rows each parameter can move: data, smoothness, prior (, shape prior) rows."""
-    moves = np.zeros((HML_NUM_JOINTS * 3, _PARAMS_PER_FRAME), dtype=bool)
-    below = np.repeat(_descendants()[FITTED_JOINTS], 3, axis=1)  # (17, 66): rotation k -> rows of joints below
-    moves[:, : 3 * len(FITTED_JOINTS)] = np.repeat(below, 3, axis=0).T
-    moves[:, 3 * len(FITTED_JOINTS) :] = np.tile(np.eye(3, dtype=bool), (HML_NUM_JOINTS, 1))
-    data = scipy.sparse.kron(scipy.sparse.eye(num_frames), scipy.sparse.csr_matrix(moves))
-    num_params = num_frames * _PARAMS_PER_FRAME
-    steps = num_params - _PARAMS_PER_FRAME
-    difference = scipy.sparse.eye(steps, num_params) + scipy.sparse.eye(steps, num_params, k=_PARAMS_PER_FRAME)
-    stacked = scipy.sparse.vstack([data, difference, scipy.sparse.eye(num_params)])
-    if not num_betas:
-        return stacked.tocsr()
-    # Shape moves every joint of every frame (and its own prior rows).
-    shape_rows = np.zeros((stacked.shape[0] + num_betas, num_betas))
-    shape_rows[: data.shape[0]] = 1.0
-    shape_rows[stacked.shape[0] :] = np.eye(num_betas)
-    stacked = scipy.sparse.vstack([stacked, scipy.sparse.csr_matrix((num_betas, num_params))])
-    return scipy.sparse.hstack([stacked, scipy.sparse.csr_matrix(shape_rows)]).tocsr()
-
-
-def _rest_for(betas, rest_joints, body_model: Optional[BodyModel]) -> np.ndarray:
-    if body_model is None or len(betas) == 0:
-        return rest_joints
-    return body_model.rest_joints(betas)[:HML_NUM_JOINTS]
-
-
-def _unpack(params: np.ndarray, num_frames: int, num_betas: int):
-    frames = params[: num_frames * _PARAMS_PER_FRAME].reshape(num_frames, _PARAMS_PER_FRAME)
-    poses = np.zeros((num_frames, HML_NUM_JOINTS, 3))
-    poses[:, FITTED_JOINTS] = frames[:, :-3].reshape(num_frames, -1, 3)
-    betas = params[num_frames * _PARAMS_PER_FRAME :] if num_betas else np.zeros(0)
-    return poses, frames[:, -3:], betas
-
-
-def _solve(residuals, initial, num_frames: int, num_betas: int, max_evaluations: int):
-    return least_squares(residuals, initial, jac_sparsity=_sparsity(num_frames, num_betas), method="trf",
-                         tr_solver="lsmr", max_nfev=max_evaluations, xtol=1e-10, ftol=1e-10,
-                         # Loose inner tolerances: 5x fewer LSMR steps, same fit after 10 steps.
-                         tr_options={"atol": 1e-4, "btol": 1e-4})
-
-
-def _validated(joints, rest_joints, body_model, num_betas: int):
-    positions = valid_joints(joints, min_joints=HML_NUM_JOINTS, min_frames=2)[:, :HML_NUM_JOINTS]
+def _validated(joints, rest_joints, body_model, num_betas: int, tolerance: float, shape_prior: float):
+    positions = valid_joints(joints, min_joints=HML_NUM_JOINTS, min_frames=1)[:, :HML_NUM_JOINTS]
     positions = np.asarray(positions, dtype=np.float64)
     rest = np.asarray(rest_joints if body_model is None else body_model.rest_joints(), dtype=np.float64)
     if rest.ndim != 2 or rest.shape[0] < HML_NUM_JOINTS or rest.shape[1] != 3:
         raise ParameterError(f"rest_joints must have shape (>= 22, 3), got {rest.shape}")
+    if not np.all(np.isfinite(rest)):
+        raise ParameterError("rest_joints contains NaN or inf values")
     if num_betas and body_model is None:
         raise ParameterError("fitting the shape (num_betas > 0) needs a body_model (see load_body_model)")
     if body_model is not None and num_betas > body_model.num_shape_coeffs:
         raise ParameterError(
             f"num_betas={num_betas} but {body_model.path} has {body_model.num_shape_coeffs} shape directions"
         )
+    if not (isinstance(tolerance, (int, float, np.floating)) and np.isfinite(tolerance) and tolerance > 0):
+        raise ParameterError(f"tolerance must be a positive number of metres, got {tolerance!r}")
+    if not (isinstance(shape_prior, (int, float, np.floating)) and np.isfinite(shape_prior) and shape_prior >= 0):
+        raise ParameterError(f"shape_prior must be a number >= 0, got {shape_prior!r}")
     return positions, rest[:HML_NUM_JOINTS]
+
+
+def _namespace(backend: str, device: str):
+    """``(xp, to_array)`` of a backend: the array namespace and a numpy -> float64 array function."""
+    from .._array_api import NUMPY
+
+    if backend in ("numpy", "scipy"):
+        return NUMPY, lambda array: np.asarray(array, dtype=np.float64)
+    if backend != "torch":
+        raise ParameterError(f"backend must be 'numpy' or 'torch' (or 'scipy', the former name of 'numpy'), "
+                             f"got {backend!r}")
+    try:
+        import torch
+    except ImportError as error:
+        raise MissingDependencyError("backend='torch' needs torch: pip install torch") from error
+    from array_api_compat import array_namespace
+
+    try:
+        probe = torch.zeros(1, dtype=torch.float64, device=device)
+    except (RuntimeError, AssertionError, TypeError) as error:
+        raise ParameterError(f"torch device {device!r} cannot be used: {error}") from error
+    return array_namespace(probe), lambda array: torch.tensor(np.array(array, dtype=np.float64), device=probe.device)
+
+
+def _to_numpy(array) -> np.ndarray:
+    return array.detach().cpu().numpy() if hasattr(array, "detach") else np.asarray(array)
+
+
+def _fit_poses(xp, targets, rest, path, *, max_iterations: int, tolerance: float):
+    """World rotations, translation and the number of refined frames for one rest skeleton."""
+    world, translation = world_rotations_ik(xp, targets, rest)
+    world, translation, refined = refine_frames(xp, world, translation, targets, rest, path,
+                                                max_iterations=max_iterations, tolerance=tolerance)
+    if len(refined):
+        # The Newton steps leave the bones right but not the IK's twist convention: take it again.
+        index = xp.asarray(np.asarray(refined, dtype=np.int64), device=device(world))
+        fitted = joint_positions(xp, world[index], translation[index], rest, path)
+        world[index], translation[index] = world_rotations_ik(xp, fitted, rest)
+    return world, translation, len(refined)
+
+
+
+def _fit_shape(xp, to_array, targets, body_model: BodyModel, num_betas: int, path, *, shape_prior: float,
+               max_iterations: int, tolerance: float):
+    """Shape by joint Newton steps of poses and betas, then every frame's pose for that shape."""
+    template = to_array(body_model.template_joints[:HML_NUM_JOINTS])
+    directions = to_array(body_model.joint_shapedirs[:HML_NUM_JOINTS, :, :num_betas])
+    # The shape is shared: evenly spaced frames are enough to find it, and bound its cost.  The prior
+    # is scaled so that it weighs against those frames as it would against all of them.
+    num_frames = targets.shape[0]
+    chosen = np.unique(np.linspace(0, num_frames - 1, min(num_frames, _SHAPE_FRAMES)).astype(np.int64))
+    subset = targets[xp.asarray(chosen, device=device(targets))]
+    betas = fit_shape(xp, subset, template, directions, path, max_iterations=_SHAPE_STEPS,
+                      shape_prior=shape_prior * float(np.sqrt(len(chosen) / num_frames)))
+    rest = template + xp.matmul(directions, betas)
+    world, translation, refined = _fit_poses(xp, targets, rest, path, max_iterations=max_iterations,
+                                             tolerance=tolerance)
+    return betas, rest, world, translation, refined
+
+
+def _smpl_poses(world: np.ndarray) -> np.ndarray:
+    """Axis-angle SMPL poses (T, 72) of world rotations (T, 22, 3, 3); leaves and hands exactly 0."""
+    from .._array_api import NUMPY
+
+    local = local_rotations(NUMPY, world)
+    poses = np.zeros((len(world), 24, 3))
+    poses[:, :HML_NUM_JOINTS] = Rotation.from_matrix(local.reshape(-1, 3, 3)).as_rotvec().reshape(-1, 22, 3)
+    poses[:, _LEAVES] = 0.0
+    return poses.reshape(len(world), 72)
+
+
+def _deprecated(smoothness, prior) -> None:
+    for name, value in (("smoothness", smoothness), ("prior", prior)):
+        if value is not None:
+            warnings.warn(f"fit_smpl: {name} has no effect any more: the fit is per frame, with no temporal "
+                          "or warm-start term (docs/export.md)", FutureWarning, stacklevel=3)
 
 
 def fit_smpl(
@@ -152,18 +237,19 @@ def fit_smpl(
     rest_joints=SMPL_MALE_REST_JOINTS,
     body_model: Optional[BodyModel] = None,
     num_betas: int = 0,
-    smoothness: float = 0.01,
-    prior: float = 0.001,
     shape_prior: float = 0.01,
     max_evaluations: int = 10,
-    backend: Literal["scipy", "torch"] = "scipy",
+    tolerance: float = 1e-5,
+    backend: Literal["numpy", "torch", "scipy"] = "numpy",
     device: str = "cpu",
+    smoothness: Optional[float] = None,
+    prior: Optional[float] = None,
 ) -> SmplFit:
-    """SMPL parameters whose 22 FK joints best match a joint motion.
+    """SMPL parameters whose 22 FK joints best match a joint motion, frame by frame.
 
     Parameters
     ----------
-    joints : array_like, shape (T, J, 3), J >= 22, T >= 2
+    joints : array_like, shape (T, J, 3), J >= 22
         Joint positions in metres, y-up, SMPL order (first 22 used).
     rest_joints : array_like, shape (>= 22, 3)
         Rest skeleton when no ``body_model`` is given (default: SMPL MALE,
@@ -172,64 +258,53 @@ def fit_smpl(
         A user's model file (:func:`load_body_model`); needed to fit the shape.
     num_betas : int
         Shape coefficients to fit (0: keep the rest skeleton).
-    smoothness, prior, shape_prior : float
-        Weights of the temporal-difference, warm-start and ``betas`` terms
-        (residual units: radians and metres per frame; metres per joint for data).
+    shape_prior : float
+        Weight of the residual ``shape_prior * betas`` (metres per unit).
     max_evaluations : int
-        Residual evaluations of the trust-region solver (about one iteration,
-        i.e. one sparse Jacobian, each); the torch backend runs 20 times as
-        many L-BFGS iterations.
-    backend : {"scipy", "torch"}
-        ``"scipy"``: sparse least squares (default, numpy only).  ``"torch"``:
-        L-BFGS on the same residual over the whole sequence
-        (:mod:`motionkit.body.fit_torch`; needs torch).
+        Newton steps at most per frame that the IK leaves further than
+        ``tolerance`` (each evaluates that frame's residual once).
+    tolerance : float
+        Metres: frames whose every joint the IK places this close are not
+        refined (default 1e-5, 0.01 mm).
+    backend : {"numpy", "torch"}
+        ``"torch"`` runs the same code on torch tensors on ``device`` (needs
+        torch); ``"scipy"`` is the former name of ``"numpy"``.
     device : str
         torch device for ``backend="torch"`` (e.g. ``"cuda"``).
+    smoothness, prior : None
+        Deprecated, no effect (a ``FutureWarning`` when given): the weights of
+        the former whole-sequence solver's temporal and warm-start terms.
 
     Returns
     -------
     SmplFit
+        ``errors_mm`` holds every frame-joint error of the returned parameters.
     """
-    if backend not in ("scipy", "torch"):
-        raise ParameterError(f"backend must be 'scipy' or 'torch', got {backend!r}")
+    _deprecated(smoothness, prior)
     start = time.perf_counter()
-    positions, rest = _validated(joints, rest_joints, body_model, num_betas)
-    num_frames = len(positions)
-    warm_poses, warm_trans = hml263_warm_start(positions, rest)
-    initial = np.concatenate(
-        [np.concatenate([warm_poses[:, FITTED_JOINTS].reshape(num_frames, -1), warm_trans], axis=1).ravel(),
-         np.zeros(num_betas)]
-    )
-    anchor = initial[: num_frames * _PARAMS_PER_FRAME].copy()
-
-    def residuals(params):
-        poses, trans, betas = _unpack(params, num_frames, num_betas)
-        fitted = forward_kinematics(poses, rest_joints=_rest_for(betas, rest, body_model), parents=T2M_PARENTS,
-                                    translation=trans)
-        frames = params[: num_frames * _PARAMS_PER_FRAME]
-        parts = [(fitted - positions).ravel(), smoothness * np.diff(frames.reshape(num_frames, -1), axis=0).ravel(),
-                 prior * (frames - anchor)]
-        return np.concatenate(parts + ([shape_prior * betas] if num_betas else []))
-
-    # The work is many tiny products: BLAS threads only add synchronisation (10x slower
-    # with 2 threads on a loaded 2-core machine), so the solve runs single-threaded.
-    if backend == "torch":
-        from .fit_torch import solve_torch
-
-        solution = solve_torch(positions, initial, fitted_joints=FITTED_JOINTS, num_betas=num_betas,
-                               rest_of_betas=lambda betas: _rest_for(betas, rest, body_model),
-                               weights={"smoothness": smoothness, "prior": prior, "shape_prior": shape_prior},
-                               max_iterations=20 * max_evaluations, device=device)
-    else:
-        with threadpool_limits(limits=1, user_api="blas"):
-            solution = _solve(residuals, initial, num_frames, num_betas, max_evaluations).x
-    poses, trans, betas = _unpack(solution, num_frames, num_betas)
-    fitted_rest = _rest_for(betas, rest, body_model)
-    fitted = forward_kinematics(poses, rest_joints=fitted_rest, parents=T2M_PARENTS, translation=trans)
-    smpl_poses = np.zeros((num_frames, 24, 3))
-    smpl_poses[:, :HML_NUM_JOINTS] = poses
-    error_mm = 1000.0 * np.linalg.norm(fitted - positions, axis=-1).mean(axis=0)
+    positions, rest = _validated(joints, rest_joints, body_model, num_betas, tolerance, shape_prior)
+    max_evaluations = int(max_evaluations)
+    if max_evaluations < 0:
+        raise ParameterError(f"max_evaluations must be >= 0, got {max_evaluations}")
+    xp, to_array = _namespace(backend, device)
+    targets, path = to_array(positions), to_array(path_matrix())
+    betas = np.zeros(0)
+    # Many tiny products: BLAS threads only add synchronisation on a loaded machine.
+    with threadpool_limits(limits=1, user_api="blas"):
+        if num_betas:
+            betas, rest, world, translation, refined = _fit_shape(
+                xp, to_array, targets, body_model, num_betas, path, shape_prior=shape_prior,
+                max_iterations=max_evaluations, tolerance=tolerance)
+            betas, rest = _to_numpy(betas), _to_numpy(rest)
+        else:
+            world, translation, refined = _fit_poses(xp, targets, to_array(rest), path,
+                                                     max_iterations=max_evaluations, tolerance=tolerance)
+    world, translation = _to_numpy(world), _to_numpy(translation)
+    poses = _smpl_poses(world)
+    fitted = forward_kinematics(poses.reshape(-1, 24, 3)[:, :HML_NUM_JOINTS], rest_joints=rest,
+                                parents=T2M_PARENTS, translation=translation)
     return SmplFit(
-        poses=smpl_poses.reshape(num_frames, 72), translation=trans, betas=betas, rest_joints=fitted_rest.copy(),
-        joint_error_mm=error_mm, frames_per_second=num_frames / (time.perf_counter() - start),
+        poses=poses, translation=translation, betas=betas, rest_joints=np.array(rest),
+        errors_mm=1000.0 * np.linalg.norm(fitted - positions, axis=-1),
+        frames_per_second=len(positions) / (time.perf_counter() - start), refined_frames=refined,
     )
