@@ -21,6 +21,7 @@ from motionkit.body import (SMPL_MALE_REST_JOINTS, fit_smpl, frame_ranges, load_
 from motionkit.convert.demo import make_aist_corpus
 from motionkit.exceptions import ParameterError
 from motionkit.features import HML263_LAYOUT, joints_to_hml263
+from motionkit.skeleton import SMPL_PARENTS as SMPL_PARENTS_24
 from motionkit.skeleton import T2M_PARENTS
 from motionkit.synthetic import HARD_MOTION_KINDS, hard_smpl_motion
 from motionkit_cli.main import cli
@@ -199,6 +200,63 @@ def test_shape_is_fitted_with_a_body_model(tmp_path, rng):
     np.testing.assert_allclose(shaped.rest_joints, body.rest_joints(shaped.betas)[:22], atol=1e-12)
     rest = body.rest_joints(shaped.betas)[:22]
     np.testing.assert_allclose(shaped.errors_mm, independent_errors_mm(shaped, joints, rest), atol=1e-9)
+
+
+#: Shape directions of a synthetic model that changes body proportions: each scales a group of bones
+#: (child joint -> sign) by 10 % per unit, as the first betas of a real model roughly do.
+BONE_GROUPS = (
+    {4: 1, 5: 1, 7: 1, 8: 1},  # legs
+    {18: 1, 19: 1, 20: 1, 21: 1},  # arms
+    {3: 1, 6: 1, 9: 1},  # spine
+    {12: 1, 15: 1},  # neck and head
+    {13: 1, 14: 1, 16: 1, 17: 1},  # shoulders
+    {1: 1, 2: 1},  # hips
+    {10: 1, 11: 1},  # feet
+    {4: 1, 5: 1, 7: -1, 8: -1},  # thighs against shins
+    {4: 1, 7: 1, 18: 1, 20: 1, 5: -1, 8: -1, 19: -1, 21: -1},  # left against right
+    {13: 1, 14: 1, 16: -1, 17: -1},  # collars against shoulders
+)
+
+
+def _scaled_rest(scales):
+    """SMPL MALE's rest joints (24) with bone c scaled by ``scales[c]``."""
+    rest = REST.copy()
+    for joint in range(1, 24):
+        parent = SMPL_PARENTS_24[joint]
+        rest[joint] = rest[parent] + scales[joint] * (REST[joint] - REST[parent])
+    return rest
+
+
+def _bone_group_model_file(path, rng):
+    """A synthetic SMPL file (random regressor and mesh) whose rest joints are SMPL MALE's and whose shape
+    directions move them as BONE_GROUPS say (vertices solved for by least norm through the regressor)."""
+    model = synthetic_model(rng)
+    directions = np.stack([_scaled_rest(1 + 0.1 * np.array([group.get(c, 0) for c in range(24)])) - REST
+                           for group in BONE_GROUPS], axis=-1)
+    model["v_template"] = np.linalg.lstsq(model["J_regressor"], REST, rcond=None)[0]
+    flat = np.linalg.lstsq(model["J_regressor"], directions.reshape(24, -1), rcond=None)[0]
+    model["shapedirs"] = flat.reshape(-1, 3, len(BONE_GROUPS))
+    np.savez(path, **model)
+    return path
+
+
+def test_the_humanml3d_target_skeleton_is_fitted_with_a_body_model(humanml3d_dir, tmp_path, rng):
+    # The skeleton every HumanML3D motion is retargeted to: the bone lengths of 000021's first frame.
+    first = np.load(humanml3d_dir / "joints" / "000021.npy")[0, :22]
+    lengths = np.linalg.norm(first[1:] - first[T2M_PARENTS[1:]], axis=-1)
+    scales = np.ones(24)
+    scales[1:22] = lengths / np.linalg.norm(REST[1:22] - REST[T2M_PARENTS[1:]], axis=-1)
+    target = _scaled_rest(scales)
+    joints = np.concatenate([hard_joints(kind, 60, seed=4, rest=target)[0] for kind in HARD_MOTION_KINDS])
+    body = load_body_model(_bone_group_model_file(tmp_path / "SMPL_NEUTRAL.npz", rng))
+    rigid = fit_smpl(joints)  # no model: SMPL MALE's bones, up to 4.7 mm shorter, add up along the chains
+    shaped = fit_smpl(joints, body_model=body, num_betas=10)
+    rest = body.rest_joints(shaped.betas)[:22]
+    errors = independent_errors_mm(shaped, joints, rest)
+    assert errors.max() < 5.0 and errors.max() < rigid.worst_error_mm / 4  # measured: 1.1 mm, 9.1 mm
+    assert 5.0 < independent_errors_mm(rigid, joints).max() < 20.0
+    fitted = np.linalg.norm(rest[1:] - rest[T2M_PARENTS[1:]], axis=-1)
+    assert np.abs(fitted - lengths).max() < 0.002  # every bone within 2 mm of 000021's
 
 
 def test_fit_rejects_bad_input():

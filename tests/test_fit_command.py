@@ -129,3 +129,29 @@ def test_deprecated_and_bad_options(spin, tmp_path):
     assert result.exit_code == 2
     result = invoke("fit", "smpl", folder / "spin.npy", tmp_path / "other.npz", "--max-error", "-1")
     assert result.exit_code == 2
+
+
+def test_the_shape_is_fitted_and_reported_with_a_body_model(tmp_path, rng):
+    from test_body_fit import _bone_group_model_file
+
+    from motionkit.body import load_body_model
+
+    model = _bone_group_model_file(tmp_path / "SMPL_NEUTRAL.npz", rng)
+    betas = np.array([0.3, -0.2, 0.1, 0.2, 0.0, -0.1, 0.0, 0.1, 0.2, 0.0])
+    rest = load_body_model(model).rest_joints(betas)
+    poses, trans = hard_smpl_motion("floor", 30, seed=5)
+    joints = reference_fk(poses, rest, np.r_[T2M_PARENTS, 20, 21], trans)[:, :22]
+    np.save(tmp_path / "floor.npy", joints)
+    result = invoke("fit", "smpl", tmp_path / "floor.npy", tmp_path / "fit.npz", "--body-model", model,
+                    "--num-betas", "10", "--format", "json")
+    assert result.exit_code == 0, result.output
+    report = json.loads(result.stdout)
+    # The shape prior (0.01 per unit) pulls the betas a little towards 0 (measured: up to 2.5e-3, 0.03 mm).
+    np.testing.assert_allclose(report["betas"], betas, atol=5e-3)
+    with np.load(tmp_path / "fit.npz", allow_pickle=False) as data:
+        np.testing.assert_allclose(data["betas"], report["betas"], atol=1e-12)
+        fitted_rest = load_body_model(model).rest_joints(data["betas"])
+        fitted = reference_fk(data["smpl_poses"].reshape(-1, 24, 3)[:, :22], fitted_rest, T2M_PARENTS,
+                              data["smpl_trans"])
+    worst = 1000 * np.linalg.norm(fitted - joints, axis=-1).max()
+    assert worst < 0.2 and report["worst_error_mm"] == pytest.approx(worst, abs=1e-6)
