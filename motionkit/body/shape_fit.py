@@ -8,7 +8,7 @@ D_parent(c))`` over the bones ``c`` on the path to ``j``.  One step solves the
 whole problem (every frame's turns and translation, and ``beta``) at once:
 
 - every frame's pose is eliminated by the tree solve of
-  :func:`motionkit.body.refine.newton_step`, run with ``M = 1 + B``
+  :func:`motionkit.body.tree_solve.tree_step`, run with ``M = 1 + B``
   right-hand sides (the residual and the ``B`` derivative columns): the frame's
   best step for each, and the joint displacements it causes;
 - what is left is a ``B x B`` system in ``beta`` (the Schur complement, summed
@@ -27,7 +27,8 @@ from array_api_compat import device
 
 from ..skeleton import HML_NUM_JOINTS, T2M_PARENTS
 from .ik import world_rotations_ik
-from .refine import apply_step, joint_cost, newton_step
+from .refine import apply_step, joint_cost
+from .tree_solve import tree_step
 
 __all__ = ["fit_shape", "shape_jacobian"]
 
@@ -65,7 +66,7 @@ def _joint_step(xp, state, targets, template, directions, path, shape_prior, dam
     jacobian = shape_jacobian(xp, world, directions, path)
     rhs = xp.concat([residual[..., None], jacobian], axis=-1)
     frame_damping = xp.full((world.shape[0],), damping, dtype=world.dtype, device=device(world))
-    turns, moves = newton_step(xp, bones, residual, rhs, xp.matrix_transpose(path), frame_damping, newton)
+    turns, moves = tree_step(xp, bones, residual, rhs, xp.matrix_transpose(path), frame_damping, newton)
     # Schur complement: the cost after each frame's best step, as a function of the shape step.
     flat = xp.reshape(jacobian, (-1, jacobian.shape[-1]))
     projected = xp.reshape(rhs + moves, (-1, rhs.shape[-1]))
