@@ -69,8 +69,9 @@ def _warn_or_fail(report: dict, max_error) -> None:
             f"{where} exceeds --max-error {max_error:g} mm ({count} frames above {GLITCH_MM:g} mm"
             f"{': ' + _ranges_text(ranges) if ranges else ''}); {report['output']} was not written")
     if count:
+        hint = "" if report["betas"] else " (a body of other proportions? --body-model with --num-betas fits the shape)"
         click.echo(f"warning: {count} frames have a joint more than {GLITCH_MM:g} mm off the input "
-                   f"(frames {_ranges_text(ranges)}); {where}", err=True)
+                   f"(frames {_ranges_text(ranges)}); {where}{hint}", err=True)
 
 
 @click.group()
