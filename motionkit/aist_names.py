@@ -19,6 +19,8 @@ pattern must match the whole name (a trailing newline is not a name).
 (135.0, None)
 >>> music_id_of("take_01_dancer_02_main_v2") is None
 True
+>>> music_id_of("test_gPO_sBM_cAll_d10_mPO1_ch02_000"), crossmodal_split("gPO_sBM_cAll_d10_mPO1_ch02")
+('mPO1', 'test')
 """
 
 from __future__ import annotations
@@ -35,7 +37,10 @@ __all__ = [
     "AistName",
     "parse_sequence_name",
     "music_id_of",
+    "sequence_name_in",
     "music_tempo",
+    "CROSSMODAL_TESTVAL_MUSIC",
+    "crossmodal_split",
     "aist_music_tempo",
 ]
 
@@ -71,6 +76,14 @@ _SEQUENCE = re.compile(
     r"(g[A-Z]{2})_(s[A-Z]{2})_(c[A-Za-z0-9]+)_(d[0-9]+)_(m[A-Z]{2}[0-9])_(ch[0-9]+)", flags=re.ASCII
 )
 _MUSIC = re.compile(r"m([A-Z]{2})([0-9])", flags=re.ASCII)
+# A sequence name inside a longer file stem: whole ``_``/``-`` separated tokens only
+# (``test_{name}``, ``{name}_000``, ``{name}_{music}``, ``M{name}``), never part of a token.
+_EMBEDDED = re.compile(r"(?:\A|(?<=[_-]))M?(" + _SEQUENCE.pattern + r")(?=\Z|[_-])", flags=re.ASCII)
+_TOKEN_SEPARATORS = re.compile(r"[_-]")
+
+#: The ten music pieces of the crossmodal val and test splits, one per genre
+#: (google/aistplusplus_api ``aist_plusplus/split_setting.py``, ``MUSIC_ID_TESTVAL``).
+CROSSMODAL_TESTVAL_MUSIC = frozenset({"mBR0", "mPO1", "mLO2", "mMH3", "mLH4", "mHO5", "mWA0", "mKR2", "mJS3", "mJB5"})
 
 
 @dataclass(frozen=True)
@@ -116,24 +129,81 @@ def music_tempo(music_id: str) -> float | None:
     return float(110 + 5 * digit) if match.group(1) == "HO" else float(80 + 10 * digit)
 
 
+def _stem(name) -> str:
+    return str(name).replace("\\", "/").rsplit("/", 1)[-1].split(".", 1)[0]
+
+
+def sequence_name_in(name: str) -> str | None:
+    """The AIST++ sequence name inside a file name, or ``None``.
+
+    The name must appear as whole ``_`` / ``-`` separated tokens of the stem
+    (the part before the first dot of the last path component): EDGE's
+    ``test_{name}`` and ``{epoch}_{k}_{name}_slice{i}``, FACT's
+    ``{name}_{music}``, Bailando's ``{name}.pkl.npy``, ``mcm sample``'s
+    ``{name}_{k:03d}``, a mirrored ``M{name}``.  ``xgBR_...`` (glued to another
+    word) or ``..._ch01x`` are not names.
+
+    >>> sequence_name_in("10_3_MgBR_sBM_cAll_d04_mBR0_ch02_slice3.npy")
+    'gBR_sBM_cAll_d04_mBR0_ch02'
+    """
+    match = _EMBEDDED.search(_stem(name))
+    return match.group(1) if match else None
+
+
 def music_id_of(name: str) -> str | None:
     """The AIST music id of a music id, a sequence name or a file name, or ``None``.
 
-    Accepts ``mBR0``, ``gBR_sBM_cAll_d04_mBR0_ch01`` and
-    ``path/gBR_sBM_cAll_d04_mBR0_ch01.npy`` (the part before the first dot of the
-    last path component), and mirrored copies ``MgBR_sBM_cAll_d04_mBR0_ch01``
-    (``--mirror``).  Any other name -- e.g. a FACT-protocol prediction
-    ``take_01_dancer_02_main_v2`` -- has no music id.
+    One rule for every naming style (:func:`sequence_name_in`):
+
+    1. the stem is a music id (``mBR0.wav``);
+    2. the stem holds a sequence name: a music-id token right after it is the
+       music the motion was generated for (FACT's ``{name}_{music}``), else the
+       sequence's own music (``gBR_sBM_cAll_d04_mBR0_ch01_000`` -> ``mBR0``);
+    3. else a music id followed by a suffix (``mBR0_000``: the first token).
+
+    Any other name -- e.g. a FACT-protocol prediction ``take_01_dancer_02_main_v2``,
+    or ``gBR_sBM_cAll_d04_mBR9_ch01`` (no piece ``mBR9``) -- has no music id.
     """
-    stem = str(name).replace("\\", "/").rsplit("/", 1)[-1].split(".", 1)[0]
+    stem = _stem(name)
     if music_tempo(stem) is not None:
         return stem
-    parsed = parse_sequence_name(stem)
-    if parsed is None and stem.startswith("M"):  # a mirrored copy M{name} (--mirror) keeps its music
-        parsed = parse_sequence_name(stem[1:])
-    if parsed is not None and music_tempo(parsed.music_id) is not None:
-        return parsed.music_id
-    return None
+    match = _EMBEDDED.search(stem)
+    if match is not None:
+        following = _TOKEN_SEPARATORS.split(stem[match.end():].lstrip("_-"), maxsplit=1)[0]
+        if music_tempo(following) is not None:
+            return following
+        music_id = parse_sequence_name(match.group(1)).music_id
+        return music_id if music_tempo(music_id) is not None else None
+    first = _TOKEN_SEPARATORS.split(stem, maxsplit=1)[0]
+    return first if music_tempo(first) is not None else None
+
+
+def crossmodal_split(name: str) -> str | None:
+    """The crossmodal split of an AIST++ sequence name: ``"train"``, ``"val"``, ``"test"`` or ``None``.
+
+    The rule of google/aistplusplus_api ``aist_plusplus/split_setting.py``
+    (``get_split(task="generation")``) that the released
+    ``splits/crossmodal_*.txt`` lists follow:
+
+    - val / test: basic dances (``sBM``) of the ten :data:`CROSSMODAL_TESTVAL_MUSIC`
+      pieces, choreography ``ch01`` (val) or ``ch02`` (test);
+    - train: every other piece's sequences except the basic ``ch01`` / ``ch02``
+      choreographies of any genre (held out so that val/test choreographies are unseen);
+    - ``None``: the rest (other sequences of the ten pieces, basic ``ch01`` / ``ch02`` of
+      the other pieces) is in no crossmodal list.
+
+    Checked against Stanford-TML/EDGE's copy of the released lists: the rule
+    puts all 980 train names in train and all 20 test names in test.  The
+    ignore list (45 badly reconstructed names) is not derivable and is applied
+    separately.
+    """
+    fields = parse_sequence_name(name)
+    if fields is None or music_tempo(fields.music_id) is None:
+        return None
+    held_out = fields.situation == "sBM" and fields.choreography in ("ch01", "ch02")
+    if fields.music_id in CROSSMODAL_TESTVAL_MUSIC:
+        return ("val" if fields.choreography == "ch01" else "test") if held_out else None
+    return None if held_out else "train"
 
 
 def aist_music_tempo(name: str) -> float:

@@ -8,7 +8,15 @@ import numpy as np
 import pytest
 
 from motionkit import ParameterError
-from motionkit.aist_names import aist_music_tempo, music_id_of, music_tempo, parse_sequence_name
+from motionkit.aist_names import (
+    CROSSMODAL_TESTVAL_MUSIC,
+    aist_music_tempo,
+    crossmodal_split,
+    music_id_of,
+    music_tempo,
+    parse_sequence_name,
+    sequence_name_in,
+)
 
 
 @pytest.fixture(scope="module")
@@ -36,12 +44,56 @@ def test_ids_outside_the_table_have_no_tempo(published_tempo):
 @pytest.mark.parametrize("name", [
     "gBR_sBM_cAll_d04_mBR0_ch01\n",  # trailing newline ($ would accept it)
     "gBR_sBM_cAll_d04_mBR\u0660_ch01",  # Arabic-Indic digit zero (\d would accept it)
-    "xgBR_sBM_cAll_d04_mBR0_ch01",
-    "gBR_sBM_cAll_d04_mBR0_ch01_extra",
+    "xgBR_sBM_cAll_d04_mBR0_ch01",  # glued to another word
+    "gBR_sBM_cAll_d04_mBR0_ch01x",
+    "take_01_dancer_02_main_v2",  # a FACT-protocol take: 5th field 'main'
+    "Mtake_01",
+    "sample_000",
 ])
 def test_parser_refuses_names_that_only_look_like_aist(name):
     assert parse_sequence_name(name) is None
     assert music_id_of(name) is None
+    assert sequence_name_in(name) is None
+
+
+@pytest.mark.parametrize("stem, sequence, music_id", [
+    # EDGE: test_{name}, and {epoch}_{k}_{name}_slice{i} of its sliced test wavs
+    ("test_gBR_sBM_cAll_d04_mBR0_ch02", "gBR_sBM_cAll_d04_mBR0_ch02", "mBR0"),
+    ("2000_3_gHO_sBM_cAll_d20_mHO5_ch02_slice4.pkl", "gHO_sBM_cAll_d20_mHO5_ch02", "mHO5"),
+    # FACT: {name}_{music}: the music it was generated for, also when it is another piece
+    ("gJB_sBM_cAll_d08_mJB5_ch02_mJB5", "gJB_sBM_cAll_d08_mJB5_ch02", "mJB5"),
+    ("gJB_sBM_cAll_d08_mJB5_ch02_mPO1", "gJB_sBM_cAll_d08_mJB5_ch02", "mPO1"),
+    # Bailando: {name}.pkl saved by np.save -> {name}.pkl.npy; its json names
+    ("ep000500/gKR_sBM_cAll_d28_mKR2_ch02.pkl.npy", "gKR_sBM_cAll_d28_mKR2_ch02", "mKR2"),
+    ("gKR_sBM_cAll_d28_mKR2_ch02.json", "gKR_sBM_cAll_d28_mKR2_ch02", "mKR2"),
+    # mcm sample --name N --num-samples K: {name}_{k:03d}; mirrored copies and slices
+    ("gPO_sBM_cAll_d02_mPO2_ch02_000", "gPO_sBM_cAll_d02_mPO2_ch02", "mPO2"),
+    ("MgPO_sFM_cAll_d02_mPO2_ch12_slice3", "gPO_sFM_cAll_d02_mPO2_ch12", "mPO2"),
+    ("gBR_sBM_cAll_d04_mBR0_ch01_extra", "gBR_sBM_cAll_d04_mBR0_ch01", "mBR0"),
+    # a music id with a suffix (no sequence name)
+    ("mLO2_001", None, "mLO2"),
+    ("gBR_sBM_cAll_d04_mBR9_ch01_000", "gBR_sBM_cAll_d04_mBR9_ch01", None),  # no piece mBR9
+])
+def test_one_music_rule_for_every_naming_style(stem, sequence, music_id):
+    assert sequence_name_in(stem) == sequence
+    assert music_id_of(stem) == music_id
+
+
+def test_crossmodal_rule():
+    """The generator rule of the released lists (split_setting.py); the full check against the lists
+    is in docs/converters.md (run here on Stanford-TML/EDGE's copy: 980/980 train, 20/20 test)."""
+    assert len(CROSSMODAL_TESTVAL_MUSIC) == 10
+    assert {music_id[1:3] for music_id in CROSSMODAL_TESTVAL_MUSIC} == {g[1:] for g in
+                                                                        ("gBR", "gPO", "gLO", "gMH", "gLH",
+                                                                         "gHO", "gWA", "gKR", "gJS", "gJB")}
+    assert crossmodal_split("gBR_sBM_cAll_d04_mBR0_ch02") == "test"
+    assert crossmodal_split("gBR_sBM_cAll_d04_mBR0_ch01") == "val"
+    assert crossmodal_split("gBR_sBM_cAll_d04_mBR0_ch03") is None  # a test piece, other choreography
+    assert crossmodal_split("gBR_sFM_cAll_d04_mBR0_ch02") is None  # advanced dance on a test piece
+    assert crossmodal_split("gBR_sBM_cAll_d04_mBR2_ch02") is None  # held-out choreography, train piece
+    assert crossmodal_split("gBR_sBM_cAll_d04_mBR2_ch08") == "train"
+    assert crossmodal_split("gBR_sFM_cAll_d04_mBR2_ch02") == "train"  # advanced: ch02 is its own routine
+    assert crossmodal_split("take_01_dancer_02_main_v2") is None
 
 
 def test_parser_fields():

@@ -49,7 +49,7 @@ from typing import Literal
 
 import numpy as np
 
-from ..aist_names import music_id_of, music_tempo
+from ..aist_names import music_id_of, music_tempo, sequence_name_in
 from ..audio.beats import music_beats
 from ..exceptions import ParameterError
 from ..features.bounds import valid_position_range
@@ -248,12 +248,18 @@ def reference_bank(paths, *, protocol: Protocol = "bailando", num_joints: int | 
 
 def find_music(music, clip_id: str) -> Path:
     """The music of prediction ``clip_id``: ``music`` itself if it is a file, else in the folder
-    ``music`` the first of ``{clip_id}`` then ``{music id}`` with ``.wav``, ``.npy``, ``.txt``."""
+    ``music`` the first of ``{clip_id}``, the AIST++ sequence name inside it, then its music id
+    (:func:`motionkit.aist_names.music_id_of`: EDGE's ``test_{name}``, FACT's ``{name}_{music}``,
+    ``mcm sample``'s ``{name}_000``...), each with ``.wav``, ``.npy``, ``.txt``.  A clip's own
+    file is preferred over the shared ``{music id}.wav``; a sequence's own file is not used for a
+    motion generated for another music (``{name}_mPO1``)."""
     music_dir = Path(music)
     if music_dir.is_file():
         return music_dir
     candidates = [clip_id]
-    music_id = music_id_of(clip_id)
+    sequence, music_id = sequence_name_in(clip_id), music_id_of(clip_id)
+    if sequence is not None and music_id_of(sequence) == music_id:  # not for FACT's {name}_{other music}
+        candidates.append(sequence)
     if music_id is not None:
         candidates.append(music_id)
     tried = []
