@@ -12,6 +12,8 @@ import sys
 
 import click
 
+from motionkit import MotionkitError
+
 
 def _progress_factory(enabled: bool):
     from motionkit.parallel import no_progress
@@ -30,8 +32,9 @@ def report_summary(summary, *, source: str) -> None:
     click.echo(
         f"{source}: {counts.ok} converted ({summary.converted} new, {summary.resumed} resumed), "
         f"{counts.failed} failed, {counts.ignored} ignored; "
-        f"train/val/test = {counts.train}/{counts.val}/{counts.test} "
-        f"in {summary.seconds:.1f} s -> {summary.out}",
+        f"train/val/test = {counts.train}/{counts.val}/{counts.test} sequences"
+        + (f", {counts.train_slices}/{counts.val_slices}/{counts.test_slices} training slices" if counts.slices else "")
+        + f" in {summary.seconds:.1f} s -> {summary.out}",
         err=True,
     )
     for warning in summary.warnings:
@@ -58,10 +61,19 @@ _COMMON_OPTIONS = [
     click.option("--quiet", "-q", is_flag=True, help="No progress bars."),
     click.option("--mirror", is_flag=True, help="Also write a mirrored copy M{id} of every clip (HumanML3D's "
                                                 "swap_left_right; same music and split)."),
+    click.option("--slices", type=click.Choice(["default", "mcm", "none"]), default="default", show_default=True,
+                 help="Training slices {id}_slice{k} listed in train/val/test.txt (the whole sequences are in "
+                      "full_*.txt): default = 10-s windows every 5 s plus one ending at the last frame; mcm = "
+                      "MCM's 10-s windows every 1 s; none = list whole sequences."),
+    click.option("--slice-window", type=float, default=None, metavar="SECONDS",
+                 help="Slice length (3.25-10 s: 64-199 feature rows, what every loader keeps)."),
+    click.option("--slice-stride", type=float, default=None, metavar="SECONDS", help="Seconds between slice starts."),
+    click.option("--allow-empty-split", is_flag=True,
+                 help="Convert even when the train, val or test list would be empty (else exit 1 before any work)."),
 ]
 
 
-def _run(conversion, *, jobs, overwrite, quiet, source) -> None:
+def _run(conversion, *, jobs, overwrite, quiet, source, allow_empty_split=False) -> None:
     from motionkit.convert import run_conversion
     from motionkit.parallel import default_jobs
 
@@ -69,7 +81,7 @@ def _run(conversion, *, jobs, overwrite, quiet, source) -> None:
         click.echo(f"warning: {warning}", err=True)
     conversion.scan.warnings = []
     summary = run_conversion(conversion, jobs=jobs or default_jobs(), overwrite=overwrite,
-                             progress=_progress_factory(not quiet))
+                             progress=_progress_factory(not quiet), allow_empty_split=allow_empty_split)
     report_summary(summary, source=source)
     fail_on_errors(summary)
 
@@ -90,19 +102,27 @@ def dataset_command(dataset_name: str, command_name: str, *, short_help: str, do
     become one line in :mod:`.entry`.
     """
 
-    def command(root, out_dir, jobs, overwrite, quiet, mirror, **options):
+    def command(root, out_dir, jobs, overwrite, quiet, mirror, slices, slice_window, slice_stride, allow_empty_split,
+                **options):
         import dataclasses
 
         from motionkit.convert import DATASETS
         from motionkit.convert.mirroring import with_mirrors
+        from motionkit.convert.slicing import slice_spec
 
+        try:
+            spec = slice_spec(slices, window_s=slice_window, stride_s=slice_stride)
+        except MotionkitError as error:
+            raise click.UsageError(str(error)) from None
         dataset = DATASETS[dataset_name]
         fields = {f.name for f in dataclasses.fields(dataset.options)}
         options["audio"] = not options.pop("no_audio")
         conversion = dataset.conversion(root, out_dir, **{k: v for k, v in options.items() if k in fields})
+        conversion.scan = dataclasses.replace(conversion.scan, slicing=spec)
         if mirror:
             conversion.scan = with_mirrors(conversion.scan)
-        _run(conversion, jobs=jobs, overwrite=overwrite, quiet=quiet, source=dataset_name)
+        _run(conversion, jobs=jobs, overwrite=overwrite, quiet=quiet, source=dataset_name,
+             allow_empty_split=allow_empty_split)
 
     command.__doc__ = doc
     for option in reversed([*extra_options, *_COMMON_OPTIONS]):
@@ -117,8 +137,11 @@ def convert() -> None:
     """Convert a raw motion dataset into a HumanML3D-layout folder.
 
     The output holds new_joint_vecs/ (T-1, 263), new_joints/, texts/,
-    audio_features/, Mean.npy/Std.npy (train split), train/val/test/all.txt,
-    index.csv, errors.csv and manifest.json. Reruns skip finished sequences.
+    audio_features/, Mean.npy/Std.npy (train slices), train/val/test/all.txt
+    (training slices {id}_slice{k}, what model repositories read),
+    full_train/full_val/full_test/full_all.txt (whole sequences, what
+    motionkit eval scores), index.csv, errors.csv and manifest.json. Reruns
+    skip finished sequences.
     """
 
 
@@ -130,7 +153,9 @@ convert.add_command(dataset_command(
     Joints are SMPL forward kinematics with transl = smpl_trans / smpl_scaling
     on the embedded SMPL MALE zero-shape skeleton (AIST++'s fitting model), so
     no model file is needed. Also writes joints60/ (N, 24, 3) for the dance
-    metrics. Splits: splits/crossmodal_*.txt minus ignore_list.txt.
+    metrics. Splits: splits/crossmodal_*.txt minus ignore_list.txt; without
+    splits/ the released crossmodal rule; with only some lists (EDGE's
+    data/splits/) val/test from the list or the rule, train = the rest.
     """,
     extra_options=[
         click.option("--music-dir", type=click.Path(exists=True, file_okay=False),

@@ -53,9 +53,16 @@ def demo(workdir, sequences, seed, jobs) -> None:
     report_summary(summary, source="aist++ (demo)")
 
     index = (out / "index.csv").read_text(encoding="utf-8").splitlines()
-    click.echo(f"\n{'id':<28} {'split':<6} {'bpm':>5} {'frames':>6} {'root m/s':>8} {'contact':>7} {'beats/s':>7}")
-    for line in index[1:]:
-        fields = dict(zip(index[0].split(","), line.split(",")))
+    rows = [dict(zip(index[0].split(","), line.split(","))) for line in index[1:]]
+    slices = {}
+    for fields in rows:
+        if fields.get("kind") == "slice":
+            slices[fields["sequence"]] = slices.get(fields["sequence"], 0) + 1
+    click.echo(f"\n{'id':<28} {'split':<6} {'bpm':>5} {'frames':>6} {'slices':>6} {'root m/s':>8} {'contact':>7} "
+               f"{'beats/s':>7}")
+    for fields in rows:
+        if fields.get("kind") == "slice":
+            continue
         if fields["status"] != "ok":
             click.echo(f"{fields['id']:<28} {fields['split']:<6} {fields['status']}")
             continue
@@ -64,10 +71,11 @@ def demo(workdir, sequences, seed, jobs) -> None:
         speed = float(np.linalg.norm(feats[:, 1:3], axis=1).mean() * 20)
         click.echo(
             f"{fields['id']:<28} {fields['split']:<6} {float(fields['bpm']):>5.0f} {int(fields['frames']):>6} "
-            f"{speed:>8.2f} {feats[:, 259:263].mean():>7.2f} {audio[:, 34].sum() / len(audio) * 20:>7.2f}"
+            f"{slices.get(fields['id'], 0):>6} {speed:>8.2f} {feats[:, 259:263].mean():>7.2f} {audio[:, 34].sum() / len(audio) * 20:>7.2f}"
         )
     click.echo(f"\noutput: {out}  (new_joint_vecs/, new_joints/, joints60/, texts/, audio_features/, "
-               "Mean.npy, Std.npy, splits, index.csv, manifest.json)")
+               "Mean.npy, Std.npy, index.csv, manifest.json; train/val/test.txt list the training slices "
+               "{id}_slice{k}, full_train/full_val/full_test.txt the whole dances)")
     from .render_cmd import demo_media
 
     video, report = demo_media(out, corpus / "music", base)

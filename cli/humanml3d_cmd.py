@@ -30,8 +30,10 @@ _folder = click.Path(exists=True, file_okay=False)
 @click.option("--jobs", "-j", type=click.IntRange(min=1), default=None, help="Worker processes (default: all cores).")
 @click.option("--overwrite", is_flag=True, help="Redo finished clips instead of skipping them.")
 @click.option("--quiet", "-q", is_flag=True, help="No progress bars.")
+@click.option("--allow-empty-split", is_flag=True, help="Convert even when the train, val or test list would be empty.")
 def convert_humanml3d(out_dir, amass_root, humanact12, index_csv, texts_dir, splits_dir, body_models,
-                      fix_downsampling, fix_gender, fix_hands, no_mirror, raw_joints, jobs, overwrite, quiet):
+                      fix_downsampling, fix_gender, fix_hands, no_mirror, raw_joints, jobs, overwrite, quiet,
+                      allow_empty_split):
     """AMASS (SMPL-H) + HumanAct12 + HumanML3D's index.csv/texts/splits -> OUT_DIR.
 
     Reproduces raw_pose_processing, motion_representation and cal_mean_variance
@@ -46,4 +48,5 @@ def convert_humanml3d(out_dir, amass_root, humanact12, index_csv, texts_dir, spl
         amass_root, out_dir, humanact12=humanact12, index=index_csv, texts=texts_dir, splits=splits_dir,
         body_models=body_models, fix_downsampling=fix_downsampling, fix_gender=fix_gender, mirror=not no_mirror,
         raw_joints=raw_joints, hands="fixed" if fix_hands else "humanml3d")
-    _run(conversion, jobs=jobs, overwrite=overwrite, quiet=quiet, source="humanml3d")
+    _run(conversion, jobs=jobs, overwrite=overwrite, quiet=quiet, source="humanml3d",
+         allow_empty_split=allow_empty_split)

@@ -7,7 +7,10 @@ Layout (EricGuo5513/HumanML3D ``README.md``, "Data Structure")::
     texts/{id}.txt            caption#tok/POS ...#start#end lines
     audio_features/{id}.npy   (T, A) one row per feature frame
     Mean.npy, Std.npy         (263,) statistics of the train split
-    train.txt val.txt test.txt train_val.txt all.txt   ids, one per line
+    train.txt val.txt test.txt train_val.txt all.txt   ids, one per line: the training clips
+                              (slices {id}_slice{k} when the converter slices)
+    full_train.txt full_val.txt full_test.txt full_all.txt   ids of the whole sequences
+                              (what the evaluation scores)
     index.csv errors.csv manifest.json                 provenance
     .motionkit/               run state of the converter (resume markers, lock)
 """
@@ -28,6 +31,15 @@ SPLITS = ("train", "val", "test")
 #: Other lists: every split joined, and train + val.
 ALL_LIST = "all.txt"
 TRAIN_VAL_LIST = "train_val.txt"
+#: Prefix of the lists of whole sequences (``full_test.txt``...), next to the training lists.
+FULL_PREFIX = "full_"
+
+
+def full_list(name: str) -> str:
+    """File name of the whole-sequence list of a split or list name: ``"test"`` -> ``"full_test.txt"``."""
+    return f"{FULL_PREFIX}{name}.txt"
+
+
 MEAN_FILE = "Mean.npy"
 STD_FILE = "Std.npy"
 INDEX_FILE = "index.csv"

@@ -97,3 +97,24 @@ else:
                               phases=[Phase.explicit, Phase.reuse, Phase.generate])
     settings.register_profile("thorough", max_examples=2000, deadline=None, suppress_health_check=_FUZZ_HEALTH)
     settings.load_profile("ci")
+
+
+@pytest.fixture(scope="session")
+def demo_run(tmp_path_factory):
+    """``motionkit demo -n 4`` run once per session, as a user would: ``(WORKDIR, terminal output)``, the
+    corpus in WORKDIR/aist and the folder in WORKDIR/out.  Shared by test_demo, the loader-contract and
+    the end-to-end chain tests (issue 20)."""
+    from click.testing import CliRunner
+
+    from motionkit_cli.main import cli
+
+    workdir = tmp_path_factory.mktemp("demo")
+    result = CliRunner().invoke(cli, ["demo", "--workdir", str(workdir), "--sequences", "4", "--jobs", "2"])
+    assert result.exit_code == 0, result.output
+    return workdir, result.output
+
+
+@pytest.fixture(scope="session")
+def demo_folder(demo_run) -> Path:
+    """WORKDIR of :func:`demo_run`."""
+    return demo_run[0]

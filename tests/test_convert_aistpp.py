@@ -22,7 +22,7 @@ from motionkit.features import hml263_to_joints, joints_to_hml263, mean_std
 from motionkit_cli.main import cli
 from independent_fk import reference_fk
 
-DURATIONS = (3.0, 3.5, 2.5, 4.0, 3.2, 2.8)
+DURATIONS = (3.4, 3.5, 3.6, 4.0, 3.4, 3.8)  # >= 3.25 s: each has a training slice
 MUSIC = ("mBR0", "mHO3")
 
 BAD_INPUTS = {
@@ -123,8 +123,11 @@ def test_splits_ignore_list_and_failures(corpus, converted):
     assert (root / "ignore_list.txt").read_text().splitlines()[0].endswith(" ")
     for split in ("train", "val", "test"):
         expected = [n for n in info["names"] if info["splits"][n] == split and n not in ignored]
-        assert (out / f"{split}.txt").read_text().split() == expected
-    all_ids = (out / "all.txt").read_text().split()
+        assert (out / f"full_{split}.txt").read_text().split() == expected  # whole sequences
+        # the training lists: each listed sequence's slices (issue 20), nothing else
+        slices = (out / f"{split}.txt").read_text().split()
+        assert sorted({name.rsplit("_slice", 1)[0] for name in slices}) == expected
+    all_ids = (out / "full_all.txt").read_text().split()
     assert all_ids == [n for n in info["names"] if n not in ignored]
     assert not set(all_ids) & set(BAD_INPUTS)
     for name in ignored | set(BAD_INPUTS):
@@ -153,8 +156,8 @@ def test_every_bad_input_is_reported_by_name(corpus, converted):
 def test_texts_describe_genre_situation_and_tempo(corpus, converted):
     root, info, _ = corpus
     out, _ = converted
-    for name in (out / "all.txt").read_text().split():
-        fields = parse_sequence_name(name)
+    for name in (out / "all.txt").read_text().split() + (out / "full_all.txt").read_text().split():
+        fields = parse_sequence_name(name.rsplit("_slice", 1)[0])
         lines = (out / "texts" / f"{name}.txt").read_text().splitlines()
         assert len(lines) == 3
         parsed = [parse_caption_line(line) for line in lines]
@@ -172,7 +175,7 @@ def test_audio_rows_one_per_feature_frame_from_the_right_track(corpus, converted
     root, info, _ = corpus
     out, _ = converted
     tracks = {}
-    for name in (out / "all.txt").read_text().split():
+    for name in (out / "full_all.txt").read_text().split():
         music_id = info["music_ids"][name]
         if music_id not in tracks:
             tracks[music_id] = audio_features(root / "music" / f"{music_id}.wav", fps=20, start_bpm=music_bpm(music_id))
@@ -192,7 +195,7 @@ def test_audio_rows_one_per_feature_frame_from_the_right_track(corpus, converted
 def test_index_manifest_and_statistics(corpus, converted):
     root, info, _ = corpus
     out, _ = converted
-    index = read_index(out)
+    index = {name: row for name, row in read_index(out).items() if row["kind"] != "slice"}
     assert set(index) == set(info["names"]) | set(BAD_INPUTS)
     for name in info["names"]:
         row = index[name]
@@ -292,13 +295,13 @@ def test_refuses_foreign_output_folders_and_input_folders(corpus, tmp_path):
 
 def test_no_music_folder_is_one_clear_error(tmp_path):
     root = tmp_path / "aist"
-    make_aist_corpus(root, durations=(2.0, 2.0), music=False, num_ignored=0)
+    make_aist_corpus(root, durations=(4.0, 4.0, 4.0), music=False, num_ignored=0)
     result = CliRunner().invoke(cli, ["convert", "aist++", str(root), str(tmp_path / "out"), "--quiet"])
     assert result.exit_code != 0 and "--music-dir" in result.output
     result = CliRunner().invoke(cli, ["convert", "aist++", str(root), str(tmp_path / "out"), "--quiet", "--no-audio"])
     assert result.exit_code == 0, result.output
     assert not (tmp_path / "out" / "audio_features").exists()
-    assert len((tmp_path / "out" / "all.txt").read_text().split()) == 2
+    assert len((tmp_path / "out" / "full_all.txt").read_text().split()) == 3
 
 
 def test_console_entry_point_exits_non_zero_when_anything_failed(corpus, converted, capsys):

@@ -17,11 +17,11 @@ from motionkit.features import joints_to_hml263
 from motionkit_cli.main import cli
 from independent_fk import reference_fk
 
-CLIPS = {  # id: (frames at 30 FPS, split, words)
-    "2_scott_0_1_1": (95, "train", ["hello", "everyone", "today"]),
-    "2_scott_0_2_2": (80, "train", ["we", "talk", "about", "gestures"]),
-    "4_lawrence_0_3_3": (70, "val", ["I", "think", "so"]),
-    "4_lawrence_1_1_1": (64, "test", ["yes"]),
+CLIPS = {  # id: (frames at 30 FPS, split, words); >= 98 frames: each has a training slice of >= 64 rows
+    "2_scott_0_1_1": (125, "train", ["hello", "everyone", "today"]),
+    "2_scott_0_2_2": (110, "train", ["we", "talk", "about", "gestures"]),
+    "4_lawrence_0_3_3": (100, "val", ["I", "think", "so"]),
+    "4_lawrence_1_1_1": (98, "test", ["yes"]),
 }
 BAD = {"2_scott_0_9_9": "missing keys", "2_scott_0_8_8": "nan", "2_scott_0_7_7": "no wav", "2_scott_0_6_6": "no textgrid"}
 
@@ -144,7 +144,9 @@ def test_features_equal_hml263_of_independent_fk_and_linear_30_to_20(beat_root, 
     assert "missing transcript" in errors["2_scott_0_6_6"]
 
     for split in ("train", "val", "test"):
-        assert (out / f"{split}.txt").read_text().split() == sorted(c for c, v in CLIPS.items() if v[1] == split)
+        expected = sorted(c for c, v in CLIPS.items() if v[1] == split)
+        assert (out / f"full_{split}.txt").read_text().split() == expected
+        assert (out / f"{split}.txt").read_text().split() == [f"{c}_slice0" for c in expected]  # shorter than 10 s
     with open(out / "index.csv", newline="") as handle:
         index = {row["id"]: row for row in csv.DictReader(handle)}
     assert index["4_lawrence_0_3_3"]["speaker"] == "4_lawrence" and index["4_lawrence_0_3_3"]["fps_in"] == "30.0"

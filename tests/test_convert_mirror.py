@@ -22,7 +22,7 @@ def mirrored(tmp_path_factory):
                             num_test=1, num_ignored=0)
     out = root.parent / "out"
     result = CliRunner().invoke(cli, ["convert", "aist++", str(root), str(out), "--jobs", "1", "--quiet",
-                                      "--mirror"])
+                                      "--mirror", "--allow-empty-split"])  # a 1-train 1-test corpus
     assert result.exit_code == 0, result.output
     return out, info
 
@@ -44,7 +44,7 @@ def test_mirrored_copies_of_aist_clips(mirrored):
         np.testing.assert_array_equal(np.load(out / "audio_features" / f"{mirror}.npy"),
                                       np.load(out / "audio_features" / f"{name}.npy"))
         assert (out / "texts" / f"{mirror}.txt").is_file()
-    test_ids = (out / "test.txt").read_text().split()
+    test_ids = (out / "full_test.txt").read_text().split()
     assert len(test_ids) == 2 and {i.lstrip("M") for i in test_ids} == {test_ids[0].lstrip("M")}
 
 

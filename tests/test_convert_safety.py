@@ -35,7 +35,8 @@ def tree(folder: Path) -> dict:
 @pytest.fixture
 def corpus(tmp_path):
     root = tmp_path / "aist"
-    names = make_aist_corpus(root, durations=(2.0, 2.5, 3.0, 2.2), num_ignored=0)["names"]
+    # >= 3.25 s: every dance has a training slice (issue 20)
+    names = make_aist_corpus(root, durations=(3.4, 3.5, 3.6, 3.3), num_ignored=0)["names"]
     return root, names
 
 
@@ -71,7 +72,8 @@ def test_unreadable_audio_on_rerun_deletes_nothing_anywhere(corpus, converted, t
         if name.endswith(".npy") and not name.startswith(("Mean", "Std")):
             assert after[name] == digest, name
     # Stale-output rule: the clip's old files stay, but it is no longer listed (its audio changed).
-    assert clip not in (out / "all.txt").read_text().split()
+    assert clip not in (out / "full_all.txt").read_text().split()
+    assert f"{clip}_slice0" not in (out / "all.txt").read_text().split()
     ConvertedFolder(out)
 
 
@@ -93,7 +95,7 @@ def test_a_name_ending_in_a_newline_is_an_error_not_an_id(corpus, tmp_path):
     out = tmp_path / "out"
     summary = run_conversion(aist_conversion(root, out), jobs=1)
     assert [error.id for error in summary.errors] == [names[0] + "\n"]
-    assert (out / "all.txt").read_text().split("\n")[:-1] == sorted(names)
+    assert (out / "full_all.txt").read_text().split("\n")[:-1] == sorted(names)
     ConvertedFolder(out)  # opens: no id is listed twice
 
 
@@ -124,7 +126,8 @@ def test_stale_temporaries_of_a_killed_run_are_ours_only(corpus, converted, tmp_
 def test_io_error_on_overwrite_keeps_the_lists_of_what_is_valid(corpus, converted, monkeypatch):
     """#9: an I/O error once rewrote every split list empty while all arrays were intact."""
     root, names = corpus
-    lists = {name: (converted / name).read_text() for name in ("all.txt", "train.txt", "val.txt", "test.txt")}
+    lists = {name: (converted / name).read_text() for name in ("all.txt", "train.txt", "val.txt", "test.txt",
+                                                                "full_all.txt", "full_train.txt")}
     arrays = tree(converted)
 
     def failing_commit(self):

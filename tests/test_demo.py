@@ -1,21 +1,19 @@
 """``motionkit demo``: the README's first command works offline and produces a usable folder."""
 
 import numpy as np
-from click.testing import CliRunner
 
 from motionkit.data import ConvertedFolder
-from motionkit_cli.main import cli
 
 
-def test_demo_synthesises_converts_and_summarises(tmp_path):
-    result = CliRunner().invoke(cli, ["demo", "--workdir", str(tmp_path), "--sequences", "4", "--jobs", "1"])
-    assert result.exit_code == 0, result.output
-    out = tmp_path / "out"
-    assert "3 converted" in result.output and "1 ignored" in result.output
-    ids = (out / "all.txt").read_text().split()
+def test_demo_synthesises_converts_and_summarises(demo_run):
+    workdir, output = demo_run  # motionkit demo --sequences 4 (tests/conftest.py)
+    out = workdir / "out"
+    assert "3 converted" in output and "1 ignored" in output
+    assert "train/val/test = 1/1/1 sequences" in output
+    ids = (out / "full_all.txt").read_text().split()
     assert len(ids) == 3
     for clip in ids:
-        assert clip in result.output
+        assert clip in output
         features = np.load(out / "new_joint_vecs" / f"{clip}.npy")
         joints = np.load(out / "new_joints" / f"{clip}.npy")
         assert features.shape[1] == 263 and np.isfinite(features).all()

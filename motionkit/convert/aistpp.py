@@ -11,8 +11,13 @@ Per sequence (data_formats.md §1, §4.6):
 4. ``joints_to_hml263`` of the first 22 joints.
 
 Splits are ``splits/crossmodal_{train,val,test}.txt`` minus
-``ignore_list.txt`` (lines stripped: one has a trailing space); music is
-``MUSIC_DIR/{music_id}.wav`` with the music id the 5th ``_`` field.
+``ignore_list.txt`` (lines stripped: one has a trailing space).  Without
+``splits/`` the released crossmodal rule (:func:`motionkit.aist_names.crossmodal_split`)
+gives all three; with only some lists (EDGE's ``data/splits/``: train, test and
+ignore, no val) val / test come from their list or the rule and train is every
+sequence in neither and not ignored (MCM's ``get_index_file.py``).  Music is
+``MUSIC_DIR/{music_id}.wav`` with the music id the 5th ``_`` field.  Training
+slices: :mod:`.slicing` (10-s windows by default).
 """
 
 from __future__ import annotations
@@ -22,14 +27,15 @@ from pathlib import Path
 
 import numpy as np
 
-from ..aist_names import AIST_FPS, music_tempo, parse_sequence_name
+from ..aist_names import AIST_FPS, crossmodal_split, music_tempo, parse_sequence_name
 from ..body import SMPL_MALE_REST_JOINTS, SMPL_PARENTS_24, smpl_joints
 from ..body.safe_pickle import UnsafePickleError, safe_load_pickle
 from ..exceptions import MotionkitError
 from ..io import check_frames
 from ..util import valid_choice
 from .dataset import AudioTrack, Clip, Conversion, Dataset, DatasetScan, InputError, Motion, ResampleOption
-from .scan_helpers import audio_options, body_model_file, missing_splits_warning, record_input, require_model_type
+from .scan_helpers import audio_options, body_model_file, record_input, require_model_type
+from .slicing import SLICE_PRESETS
 from .texts import aist_captions
 
 __all__ = ["DATASET", "AistppOptions", "AistLoader", "scan", "aist_conversion", "parse_sequence_name", "music_bpm",
@@ -149,16 +155,62 @@ class AistLoader:
                       extra_arrays={"joints60": joints.astype(np.float32)})
 
 
-def _splits(root: Path, split_set: str, inputs: dict) -> tuple[dict, set]:
-    splits = {}
-    for split in ("train", "val", "test"):
+_SPLITS = ("train", "val", "test")
+
+
+def _listed_splits(root: Path, split_set: str, inputs: dict) -> dict:
+    """split -> names of each ``splits/{split_set}_{split}.txt`` that exists."""
+    lists = {}
+    for split in _SPLITS:
         split_path = root / "splits" / f"{split_set}_{split}.txt"
-        record_input(inputs, split_path, root)
-        for name in _read_list(split_path):
-            splits.setdefault(name, split)
+        if split_path.is_file():
+            record_input(inputs, split_path, root)
+            lists[split] = _read_list(split_path)
+    return lists
+
+
+#: ``split_sources`` entries.
+RULE_SOURCE = "the released crossmodal rule (motionkit.aist_names.crossmodal_split)"
+REMAINDER_SOURCE = "every sequence in neither val nor test and not ignored (MCM's get_index_file.py)"
+
+
+def _ignore_list(root: Path, inputs: dict, warnings: list) -> set:
     ignore_path = root / "ignore_list.txt"
     record_input(inputs, ignore_path, root)
-    return splits, set(_read_list(ignore_path))
+    if not ignore_path.is_file():
+        warnings.append(f"no {ignore_path}: the 45 badly reconstructed AIST++ sequences of the official ignore list "
+                        "are NOT left out (the list cannot be derived; copy ignore_list.txt from the AIST++ download)")
+    return set(_read_list(ignore_path))
+
+
+def _splits(root: Path, split_set: str, names: list, inputs: dict, warnings: list) -> tuple[dict, set, dict]:
+    """(name -> split, ignored names, split -> where it came from).
+
+    All three lists present: they are the splits.  None (crossmodal): the
+    released rule.  Some (EDGE's folder): val and test from their list or the
+    rule, train = every other sequence that is not ignored.
+    """
+    lists = _listed_splits(root, split_set, inputs)
+    sources = {split: f"splits/{split_set}_{split}.txt" for split in lists}
+    ignored = _ignore_list(root, inputs, warnings)
+    if len(lists) < 3 and split_set == "crossmodal":
+        given = bool(lists)
+        for split in (("val", "test") if given else _SPLITS):
+            if split not in lists:
+                lists[split] = [name for name in names if crossmodal_split(name) == split]
+                sources[split] = RULE_SOURCE
+        if given:
+            held = set(lists["val"]) | set(lists["test"])
+            lists["train"] = [name for name in names if name not in held and name not in ignored]
+            sources["train"] = REMAINDER_SOURCE
+        warnings.append("split lists: " + "; ".join(f"{split} from {sources[split]}" for split in _SPLITS))
+    splits = {}
+    for split in _SPLITS:
+        for name in lists.get(split, []):
+            splits.setdefault(name, split)
+    sources["ignore"] = (f"ignore_list.txt ({len(ignored)} names)" if (root / "ignore_list.txt").is_file()
+                         else "absent: no sequence left out (the official list has 45)")
+    return splits, ignored, sources
 
 
 def _music_folder(root: Path, options: AistppOptions) -> Path | None:
@@ -231,9 +283,9 @@ def scan(root: Path, options: AistppOptions) -> DatasetScan:
     if not motion_files:
         raise MotionkitError(f"no AIST++ motions found: expected {root}/motions/*.pkl")
     inputs: dict = {}
-    splits, ignored = _splits(root, options.split_set, inputs)
-    warnings = [] if splits else [missing_splits_warning(
-        f"no split files {options.split_set}_{{train,val,test}}.txt under {root / 'splits'}")]
+    warnings: list = []
+    splits, ignored, sources = _splits(root, options.split_set, [path.stem for path in motion_files], inputs,
+                                       warnings)
     music_path = _music_folder(root, options)
     loader, body = _body(options, inputs)
     tracks: dict = {}
@@ -241,7 +293,9 @@ def scan(root: Path, options: AistppOptions) -> DatasetScan:
     return DatasetScan(
         clips=clips, tracks=tracks, loader=loader, options=_manifest_options(options, body), inputs=inputs,
         input_folders=(root,) + ((music_path,) if music_path is not None else ()), warnings=warnings,
-        layout={"joints60": "(N, 24, 3) float32 SMPL joints at 60 FPS, metres, y-up (trans/scaling)"},
+        layout={"joints60": "(N, 24, 3) float32 SMPL joints at 60 FPS, metres, y-up (trans/scaling), whole "
+                            "sequences only"},
+        slicing=SLICE_PRESETS["default"], split_sources=sources,
     )
 
 

@@ -26,6 +26,7 @@ come from ``wave16k/{id}.wav``; splits from ``train_test_split.csv`` (``id,type`
 from __future__ import annotations
 
 import csv
+import functools
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -36,7 +37,8 @@ from ..exceptions import MotionkitError
 from ..io import load_npz
 from ..util import valid_choice
 from .dataset import AudioTrack, Clip, Conversion, Dataset, DatasetScan, InputError, Motion, ResampleOption
-from .scan_helpers import audio_options, body_model_file, input_name, missing_splits_warning, record_input
+from .scan_helpers import audio_options, body_model_file, input_name, record_input
+from .slicing import SLICE_PRESETS
 from .textgrid import read_textgrid, transcript
 from .texts import speech_captions
 
@@ -96,7 +98,9 @@ class BeatLoader:
         poses, trans, betas, fps = _checked(*_npz_arrays(raw))
         joints = smplx_body_joints(poses[:, :66], rest_joints=self.rest_for(betas), parents=self.parents,
                                    translation=trans)
-        return Motion(joints=joints, fps=fps, captions=speech_captions(_words(clip)))
+        tiers = _tiers(clip)
+        return Motion(joints=joints, fps=fps, captions=speech_captions(_transcript(tiers)),
+                      span_captions=functools.partial(_span_captions, tiers))
 
 
 def _npz_arrays(raw: bytes):
@@ -137,14 +141,26 @@ def _checked(poses, trans, betas, fps):
     return poses, trans, betas, fps
 
 
-def _words(clip: Clip) -> list:
+def _tiers(clip: Clip) -> list:
     textgrid = clip.extra.get("textgrid")
     if not textgrid or not Path(textgrid).is_file():
         raise InputError(f"missing transcript {textgrid or '(no .TextGrid)'}")
     try:
-        return transcript(read_textgrid(textgrid))
+        return read_textgrid(textgrid)
     except MotionkitError as error:
         raise InputError(f"unreadable transcript: {error}") from None
+
+
+def _transcript(tiers, start=None, end=None) -> str:
+    try:
+        return transcript(tiers, start=start, end=end)
+    except MotionkitError as error:
+        raise InputError(f"unreadable transcript: {error}") from None
+
+
+def _span_captions(tiers, start_s: float, end_s: float) -> list:
+    """The caption of a training slice: the words whose midpoint lies in ``[start_s, end_s)``."""
+    return speech_captions(_transcript(tiers, start_s, end_s))
 
 
 def _read_split_csv(path: Path) -> dict:
@@ -226,8 +242,10 @@ def scan(root: Path, options: BeatOptions) -> DatasetScan:
     inputs, warnings, split_tables, tracks = {}, [], {}, {}
     loader, body = _body(options, inputs, warnings)
     clips = [_clip(path, root, split_tables, inputs, options.audio, tracks) for path in files]
-    if not any(table for table in split_tables.values()):
-        warnings.append(missing_splits_warning("no train_test_split.csv"))
+    tables = [name for name, table in split_tables.items() if table]
+    source = "train_test_split.csv (id,type)" if tables else "absent: no train_test_split.csv"
+    if not tables:
+        warnings.append("no train_test_split.csv: no sequence has a split")
     manifest_options = {
         "source_fps": BEAT2_FPS,
         "resample": options.resample,
@@ -235,12 +253,13 @@ def scan(root: Path, options: BeatOptions) -> DatasetScan:
         "body_model": body,
         "axes": "y-up as stored",
         "joints": "first 22 SMPL-X joints (body), jaw/eyes/hands ignored",
-        "texts": "spoken transcript of the TextGrid word tier",
+        "texts": "spoken transcript of the TextGrid word tier (a slice: the words whose midpoint it spans)",
         "features": "motionkit.features.joints_to_hml263 (HumanML3D, feet threshold 0.002)",
         **audio_options(options.audio, "librosa 35-d baseline (EDGE) of the speech wav, one row per feature frame"),
     }
     return DatasetScan(clips=clips, tracks=tracks, loader=loader, options=manifest_options, inputs=inputs,
-                       input_folders=(root,), warnings=warnings)
+                       input_folders=(root,), warnings=warnings, slicing=SLICE_PRESETS["default"],
+                       split_sources={split: source for split in ("train", "val", "test")})
 
 
 #: The BEAT2 dataset module's declaration (see :mod:`motionkit.convert.dataset`).

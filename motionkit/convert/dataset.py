@@ -32,6 +32,7 @@ from ..exceptions import MotionkitError
 __all__ = [
     "InputError",
     "OutputFolderError",
+    "EmptySplitError",
     "AudioTrack",
     "Clip",
     "Motion",
@@ -51,6 +52,10 @@ class InputError(MotionkitError):
 
 class OutputFolderError(MotionkitError):
     """The output folder cannot be used (not ours, inside an input folder, locked, ...)."""
+
+
+class EmptySplitError(MotionkitError):
+    """A train, val or test list would be empty (``allow_empty_split=True`` / ``--allow-empty-split`` converts anyway)."""
 
 
 @dataclass
@@ -127,12 +132,19 @@ class Motion:
         HumanML3D caption lines (``caption#tok/POS ...#start#end``).
     extra_arrays : dict
         Other arrays to save, folder name -> array (``{"joints60": (N, 24, 3)}``).
+        Whole sequences only: training slices do not get them.
+    span_captions : callable, optional
+        ``span_captions(start_s, end_s) -> list of str``: the caption lines of
+        the part ``[start_s, end_s)`` (seconds from the first frame), for the
+        training slices (BEAT2: the words spoken then).  ``None``: every slice
+        has ``captions``.
     """
 
     joints: np.ndarray
     fps: float
     captions: list = field(default_factory=list)
     extra_arrays: dict = field(default_factory=dict)
+    span_captions: Callable[[float, float], list] | None = None
 
 
 @dataclass
@@ -159,6 +171,11 @@ class DatasetScan:
         Manifest descriptions of the dataset's extra output folders.
     statistics_split : {"train", "all"}
         Clips ``Mean.npy`` / ``Std.npy`` come from (HumanML3D's own build: all).
+    slicing : SliceSpec or None
+        Training slices of every sequence (:mod:`.slicing`); ``None``: the
+        split lists list whole sequences (HumanML3D, whose index crops are its clips).
+    split_sources : dict
+        Where each split came from (split -> description), for messages and the manifest.
     """
 
     clips: list
@@ -170,6 +187,8 @@ class DatasetScan:
     warnings: list = field(default_factory=list)
     layout: dict = field(default_factory=dict)
     statistics_split: Literal["train", "all"] = "train"
+    slicing: Any = None
+    split_sources: dict = field(default_factory=dict)
 
 
 @dataclass(frozen=True)

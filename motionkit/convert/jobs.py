@@ -5,8 +5,10 @@
    fps, tempo prior);
 2. :func:`clip_job` -- one clip: read + checksum its file, resume if its done
    marker matches, else load -> resample to 20 FPS -> ``joints_to_hml263`` ->
-   ``hml263_to_joints``, audio rows from its track's cache, all files staged
-   and renamed together (:class:`.staging.ClipFiles`), then the done marker.
+   ``hml263_to_joints``, audio rows from its track's cache, the training
+   slices (:mod:`.slicing`: each a clip of its own, cut from the 20-FPS joints),
+   all files staged and renamed together (:class:`.staging.ClipFiles`), then
+   the done marker.
 
 Neither raises for bad input: a problem becomes the ``error`` of the result.
 """
@@ -45,6 +47,7 @@ class RunState:
     loader: object
     resample: str
     track_sha256: dict = field(default_factory=dict)
+    slicing: object = None  # a SliceSpec, or None for no training slices
 
 
 @dataclass
@@ -56,6 +59,7 @@ class ClipResult:
     resumed: bool = False
     input_sha256: str | None = None
     kept: bool = False  # failed now, but valid outputs of these very inputs are on disk
+    slices: list = field(default_factory=list)  # index rows of the clip's training slices
 
 
 @dataclass
@@ -105,7 +109,8 @@ def previous_outputs(out: Path, clip: Clip, key: dict) -> dict | None:
         if not isinstance(previous, dict) or {name: previous.get(name) for name in key} != key:
             return None
         expected = previous["outputs"]
-        if not expected or not (out / TEXTS_DIR / f"{clip.seq_id}.txt").is_file():
+        texts = [clip.seq_id, *(slice_row["id"] for slice_row in previous.get("slices", []))]
+        if not expected or not all((out / TEXTS_DIR / f"{name}.txt").is_file() for name in texts):
             return None
         if all(npy_frames(out / relative) == frames for relative, frames in expected.items()):
             return previous
@@ -123,6 +128,22 @@ def base_row(clip: Clip, source: str, columns) -> dict:
     return row
 
 
+#: Index columns that come from the scan of *this* run (split lists, ignore list, metadata), never from
+#: a done marker: a changed split file must move a resumed clip (issue 21 #5).
+_SCAN_COLUMNS = ("id", "source", "split", "input")
+
+
+def _current(previous_row: dict, row: dict, clip: Clip) -> dict:
+    """An earlier run's index row with the fields the scan of this run decides."""
+    return {**previous_row, **{key: row[key] for key in (*_SCAN_COLUMNS, *clip.info) if key in row}}
+
+
+def _resumed(previous: dict, row: dict, clip: Clip, **result) -> ClipResult:
+    current = _current(previous["row"], row, clip)
+    slices = [{**slice_row, "split": current["split"]} for slice_row in previous.get("slices", [])]
+    return ClipResult(current, slices=slices, **result)
+
+
 def clip_job(state: RunState, item) -> ClipResult:
     """Convert one clip (``item = (clip, base_row)``); never raises for bad input."""
     clip, row = item
@@ -137,19 +158,19 @@ def clip_job(state: RunState, item) -> ClipResult:
     key = _marker_key(state, clip, input_sha)
     previous = previous_outputs(out, clip, key)
     if previous is not None and not state.overwrite:
-        return ClipResult(previous["row"], resumed=True, input_sha256=input_sha)
+        return _resumed(previous, row, clip, resumed=True, input_sha256=input_sha)
     try:
-        row, outputs = _convert(state, clip, raw, row, out)
-        save_json(_done_path(out, clip.seq_id), {**key, "row": row, "outputs": outputs})
+        row, outputs, slices = _convert(state, clip, raw, row, out)
+        save_json(_done_path(out, clip.seq_id), {**key, "row": row, "outputs": outputs, "slices": slices})
     except Exception as error:
         if previous is not None:  # e.g. --overwrite into a read-only folder: the old files are still right
-            return ClipResult(previous["row"], format_error(error), input_sha256=input_sha, kept=True)
+            return _resumed(previous, row, clip, error=format_error(error), input_sha256=input_sha, kept=True)
         return ClipResult({**row, "status": "failed"}, format_error(error), input_sha256=input_sha)
-    return ClipResult(row, input_sha256=input_sha)
+    return ClipResult(row, input_sha256=input_sha, slices=slices)
 
 
-def _features(state: RunState, joints: np.ndarray, fps_in: float):
-    from ..features import hml263_to_joints, joints_to_hml263, resample
+def _joints_20(state: RunState, joints: np.ndarray, fps_in: float) -> np.ndarray:
+    from ..features import resample
 
     joints = np.asarray(joints, dtype=np.float64)
     if joints.ndim != 3 or joints.shape[1] < 22 or joints.shape[2] != 3:
@@ -161,15 +182,50 @@ def _features(state: RunState, joints: np.ndarray, fps_in: float):
             f"too short: {len(joints)} frames at {fps_in:g} FPS give {len(joints_20)} frame at {state.fps:g} FPS "
             "(the 263-dim features need at least 2)"
         )
+    return joints_20
+
+
+def _hml263(joints_20: np.ndarray, what: str = ""):
+    from ..features import hml263_to_joints, joints_to_hml263
+
     features = np.asarray(joints_to_hml263(joints_20), dtype=np.float32)
     if not np.all(np.isfinite(features)):
-        raise InputError("the 263-dim features contain NaN (degenerate pose, e.g. hips collinear with up)")
+        raise InputError(f"the 263-dim features{what} contain NaN (degenerate pose, e.g. hips collinear with up)")
     return features, np.asarray(hml263_to_joints(features), dtype=np.float32)
+
+
+def _features(state: RunState, joints: np.ndarray, fps_in: float):
+    return _hml263(_joints_20(state, joints, fps_in))
+
+
+def _slices(state: RunState, clip: Clip, motion, joints_20, audio_rows, row: dict, out: Path, files, outputs) -> list:
+    """Stage the training slices of one sequence; their index rows."""
+    from .slicing import slice_name, slice_ranges
+
+    rows = []
+    duration = len(motion.joints) / float(motion.fps)
+    for k, (start, end) in enumerate(slice_ranges(len(joints_20), duration, state.slicing, state.fps)):
+        name = slice_name(clip.seq_id, k)
+        features, new_joints = _hml263(joints_20[start:end], f" of slice {k} (frames {start}:{end})")
+        captions = motion.span_captions(start / state.fps, end / state.fps) if motion.span_captions else \
+            motion.captions
+        staged = {FEATURES_DIR: features, JOINTS_DIR: new_joints}
+        if audio_rows is not None:
+            staged[AUDIO_DIR] = audio_rows[start:start + len(features)]
+        for folder, array in staged.items():
+            files.add_npy(out / folder / f"{name}.npy", array)
+            outputs[f"{folder}/{name}.npy"] = int(len(array))
+        files.add_text(out / TEXTS_DIR / f"{name}.txt", "".join(line + "\n" for line in captions))
+        rows.append({**row, "id": name, "frames_in": "", "frames": int(len(features)),
+                     "seconds": round((end - start) / state.fps, 4), "kind": "slice", "sequence": clip.seq_id,
+                     "frame_start": int(start), "frame_end": int(start + len(features))})
+    return rows
 
 
 def _convert(state: RunState, clip: Clip, raw: bytes, row: dict, out: Path):
     motion = state.loader(clip, raw)
-    features, new_joints = _features(state, motion.joints, float(motion.fps))
+    joints_20 = _joints_20(state, motion.joints, float(motion.fps))
+    features, new_joints = _hml263(joints_20)
     arrays = {name: np.asarray(array, dtype=np.float32) for name, array in motion.extra_arrays.items()}
     arrays[JOINTS_DIR] = new_joints
     arrays[FEATURES_DIR] = features
@@ -179,22 +235,31 @@ def _convert(state: RunState, clip: Clip, raw: bytes, row: dict, out: Path):
         files.add_npy(paths[name], array)
     files.add_text(out / TEXTS_DIR / f"{clip.seq_id}.txt", "".join(line + "\n" for line in motion.captions))
     outputs = {paths[name].relative_to(out).as_posix(): int(len(array)) for name, array in arrays.items()}
+    audio_rows = None
     if clip.track is not None:
         from ..audio.features import rows_for_motion
 
         rows = load_npy(out / STATE_DIR / "audio" / f"{clip.track}.npy")
         audio_path = out / AUDIO_DIR / f"{clip.seq_id}.npy"
-        files.add_npy(audio_path, rows_for_motion(rows, len(features), fps=state.fps))
+        audio_rows = rows_for_motion(rows, len(features), fps=state.fps)
+        files.add_npy(audio_path, audio_rows)
         outputs[audio_path.relative_to(out).as_posix()] = int(len(features))
-    files.commit()
-    return {
+    row = {
         **row,
         "fps_in": float(motion.fps),
         "frames_in": int(len(motion.joints)),
         "frames": int(len(features)),
         "seconds": round(len(motion.joints) / float(motion.fps), 4),
         "status": "ok",
-    }, outputs
+        "kind": "sequence",
+        "sequence": clip.seq_id,
+        "frame_start": 0,
+        "frame_end": int(len(features)),
+    }
+    slices = [] if state.slicing is None else _slices(state, clip, motion, joints_20, audio_rows, row, out, files,
+                                                      outputs)
+    files.commit()
+    return row, outputs, slices
 
 
 def track_job(state: RunState, track) -> TrackResult:

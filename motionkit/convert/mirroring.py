@@ -5,7 +5,9 @@ exchanged, data_formats.md §4.1), as MCM applies it to AIST++ and BEAT2
 (``aist/mirror.py``, ``beat/mirror.py``: ``M{name}``, same music): each mirrored
 clip reads the same source file, keeps the split, the index metadata (AIST++
 music id, BPM) and the audio track of its original, and has its joints, extra
-joint arrays (``joints60/``) and caption words left/right mirrored.
+joint arrays (``joints60/``) and caption words left/right mirrored.  Training
+slices (:mod:`.slicing`) of a mirrored clip are cut from its mirrored joints
+over the same frames: ``M{id}_slice{k}`` mirrors ``{id}_slice{k}``.
 """
 
 from __future__ import annotations
@@ -38,9 +40,14 @@ class MirroringLoader:
         motion = self.inner(clip, raw)
         if not clip.extra.get("mirrored"):
             return motion
+        span_captions = None
+        if motion.span_captions is not None:
+            def span_captions(start_s, end_s, inner=motion.span_captions):
+                return mirror_caption_lines(inner(start_s, end_s))
         return Motion(joints=mirror_joints(motion.joints), fps=motion.fps,
                       captions=mirror_caption_lines(motion.captions),
-                      extra_arrays={name: _mirror_array(a) for name, a in motion.extra_arrays.items()})
+                      extra_arrays={name: _mirror_array(a) for name, a in motion.extra_arrays.items()},
+                      span_captions=span_captions)
 
 
 def with_mirrors(scan: DatasetScan) -> DatasetScan:

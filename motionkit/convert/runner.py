@@ -12,8 +12,14 @@ plus the output folder) and
    together once all of them are written, then its ``.motionkit/done/{id}.json``
    marker; a rerun skips clips whose marker matches the input checksum, the
    options and the audio checksum (``overwrite=True`` redoes them);
-4. writes ``index.csv``, ``errors.csv``, the split lists, ``Mean.npy`` /
-   ``Std.npy`` (train split) and ``manifest.json`` (:mod:`.summary_files`).
+4. writes ``index.csv``, ``errors.csv``, the split lists (training slices in
+   ``{split}.txt``, whole sequences in ``full_{split}.txt``), ``Mean.npy`` /
+   ``Std.npy`` (train split, i.e. what the loaders see) and ``manifest.json``
+   (:mod:`.summary_files`).
+
+A conversion whose train, val or test list would be empty stops before any
+work with :class:`~.dataset.EmptySplitError` (``allow_empty_split=True`` to
+convert anyway): every model repository's loader fails on an empty list.
 
 Stale outputs (one rule): a converter never deletes a file.  A clip that fails
 keeps whatever an earlier run left on disk, and is listed only when those files
@@ -34,9 +40,9 @@ from pathlib import Path
 
 from .. import __version__
 from ..exceptions import MotionkitError
-from ..folder_layout import AUDIO_DIR, FEATURES_DIR, HML_FPS, JOINTS_DIR, SPLITS, STATE_DIR, TEXTS_DIR
+from ..folder_layout import AUDIO_DIR, FEATURES_DIR, HML_FPS, JOINTS_DIR, SPLITS, STATE_DIR, TEXTS_DIR  # noqa: F401
 from ..util import sha256_file, valid_int
-from .dataset import AudioTrack, Clip, Conversion, InputError, OutputFolderError
+from .dataset import AudioTrack, Clip, Conversion, EmptySplitError, InputError, OutputFolderError
 from .jobs import ClipResult, RunState, base_row, clip_job, track_job
 from .output_folder import OutputLock, check_real_folders, prepare_output, remove_stale_temporaries
 from ..parallel import WorkerCrash, map_jobs, no_progress
@@ -45,6 +51,7 @@ from .summary_files import INDEX_COLUMNS, write_index, write_lists, write_manife
 __all__ = [
     "InputError",
     "OutputFolderError",
+    "EmptySplitError",
     "Sequence",
     "Track",
     "Conversion",
@@ -75,6 +82,8 @@ class ClipError:
 
 @dataclass(frozen=True)
 class Counts:
+    """Clips of a conversion: whole sequences, and (``*_slices``) the training slices of the valid ones."""
+
     sequences: int
     ok: int
     failed: int
@@ -82,6 +91,10 @@ class Counts:
     train: int
     val: int
     test: int
+    slices: int = 0
+    train_slices: int = 0
+    val_slices: int = 0
+    test_slices: int = 0
 
 
 @dataclass
@@ -113,6 +126,9 @@ def _our_folders(conversion: Conversion) -> list:
 _OUTPUT_ID = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.+-]*\Z")
 
 
+_SLICE_ID = re.compile(r"(.+)_slice[0-9]+\Z")
+
+
 def _check_id(clip: Clip) -> None:
     if clip.error is None and not _OUTPUT_ID.match(clip.seq_id):
         clip.error = (f"the name {clip.seq_id!r} cannot be an output id (letters, digits and _ . + - only, "
@@ -126,6 +142,11 @@ def _runnable(conversion: Conversion) -> tuple[list, list]:
     if len(set(ids)) != len(ids):
         duplicates = sorted({i for i in ids if ids.count(i) > 1})
         raise MotionkitError(f"several input files map to the same output id: {', '.join(duplicates[:5])}")
+    if conversion.scan.slicing is not None:
+        taken = [i for i in ids if _SLICE_ID.match(i) and _SLICE_ID.match(i).group(1) in set(ids)]
+        if taken:
+            raise MotionkitError(f"input {taken[0]!r} has the name of a training slice of {taken[0].rsplit('_', 1)[0]!r}; "
+                                 "rename it or convert with --slices none")
     tracks = conversion.scan.tracks
     for clip in clips:  # a bad name or a missing audio file is known before any work
         _check_id(clip)
@@ -216,23 +237,78 @@ def _checksums(conversion, clips, results, tracks_done) -> dict:
     return inputs
 
 
+def _check_splits(conversion: Conversion, clips: list, allow_empty_split: bool) -> None:
+    """Stop before any work when a train, val or test list would be empty."""
+    if allow_empty_split:
+        return
+    to_run = [clip for clip in clips if clip.status == "pending"]
+    sizes = {split: sum(clip.split == split for clip in to_run) for split in SPLITS}
+    empty = [split for split in SPLITS if not sizes[split]]
+    if empty:
+        sources = conversion.scan.split_sources
+        where = "; ".join(f"{split}: {sources[split]}" for split in SPLITS if split in sources)
+        raise EmptySplitError(
+            f"the {'/'.join(empty)} split{'s' if len(empty) > 1 else ''} would be empty "
+            f"({len(to_run)} sequences: {sizes['train']} train, {sizes['val']} val, {sizes['test']} test"
+            f"{'; ' + where if where else ''}); every model repository's loader fails on an empty list. "
+            "Give the split files, or pass --allow-empty-split (allow_empty_split=True) to convert anyway")
+
+
+def _check_slices(counts: Counts) -> None:
+    """A split with sequences but no training slice (all too short) is an empty training list."""
+    from .slicing import MIN_SLICE_ROWS
+
+    empty = [split for split in SPLITS if getattr(counts, split) and not getattr(counts, f"{split}_slices")]
+    if empty:
+        raise EmptySplitError(
+            f"{'/'.join(empty)}.txt list no training slice: every {'/'.join(empty)} sequence is shorter than "
+            f"{(MIN_SLICE_ROWS + 1) / HML_FPS:g} s ({MIN_SLICE_ROWS} feature rows, the shortest clip every loader "
+            "keeps); the whole sequences are in full_*.txt. Pass --allow-empty-split to accept it, or --slices none")
+
+
+def _slice_rows(rows: list, results: dict, sliced: bool) -> tuple[list, list]:
+    """(training slice rows of the valid sequences, index rows: each sequence followed by its slices)."""
+    slices, index_rows = [], []
+    for row in rows:
+        index_rows.append(row)
+        result = results.get(row["id"])
+        if sliced and row["status"] == "ok" and result is not None:
+            own = [{**slice_row, "split": row["split"]} for slice_row in result.slices]
+            slices += own
+            index_rows += own
+    return slices, index_rows
+
+
 def _finish(conversion, out, clips, results, tracks_done) -> tuple[Counts, list]:
     rows, errors = _rows_and_errors(clips, results, conversion.source)
     ok_rows = [row for row in rows if row["status"] == "ok"]
-    split_ids = write_lists(out, ok_rows)
-    statistics = write_statistics(out, split_ids, ok_rows, split=conversion.scan.statistics_split)
-    write_index(out, rows, [asdict(error) for error in errors])
+    sliced = conversion.scan.slicing is not None
+    slices, index_rows = _slice_rows(rows, results, sliced)
+    split_ids, full_ids = write_lists(out, ok_rows, slices if sliced else None)
+    statistics = write_statistics(out, split_ids, slices if sliced else ok_rows,
+                                  split=conversion.scan.statistics_split)
+    write_index(out, index_rows, [asdict(error) for error in errors])
     counts = Counts(sequences=len(rows), ok=len(ok_rows), failed=len(errors),
                     ignored=sum(row["status"] == "ignored" for row in rows),
-                    **{split: len(split_ids[split]) for split in SPLITS})
-    write_manifest(out, source=conversion.source, options=dict(conversion.scan.options), counts=asdict(counts),
+                    **{split: len(full_ids[split]) for split in SPLITS}, slices=len(slices),
+                    **{f"{split}_slices": len(split_ids[split]) if sliced else 0 for split in SPLITS})
+    write_manifest(out, source=conversion.source, options=_manifest_options(conversion), counts=asdict(counts),
                    statistics=statistics, inputs=_checksums(conversion, clips, results, tracks_done),
                    layout_extra=conversion.scan.layout)
     return counts, errors
 
 
+def _manifest_options(conversion: Conversion) -> dict:
+    """The dataset's options plus the runner's own: slicing and where each split came from."""
+    slicing = conversion.scan.slicing
+    options = {**conversion.scan.options, "slices": None if slicing is None else slicing.manifest()}
+    if conversion.scan.split_sources:
+        options["split_sources"] = dict(conversion.scan.split_sources)
+    return options
+
+
 def run_conversion(conversion: Conversion, *, jobs: int = 1, overwrite: bool = False,
-                   progress=None) -> ConversionResult:
+                   progress=None, allow_empty_split: bool = False) -> ConversionResult:
     """Run a conversion end to end (see the module docstring).
 
     Parameters
@@ -246,6 +322,9 @@ def run_conversion(conversion: Conversion, *, jobs: int = 1, overwrite: bool = F
     progress : callable, optional
         ``progress(total, label)`` -> context manager with ``update(n)``
         (e.g. a ``click.progressbar`` factory).
+    allow_empty_split : bool
+        Convert even when the train, val or test list would be empty (else
+        :class:`EmptySplitError` before any work).
 
     Returns
     -------
@@ -256,19 +335,25 @@ def run_conversion(conversion: Conversion, *, jobs: int = 1, overwrite: bool = F
     from .. import features  # noqa: F401  (imported before any worker is forked)
 
     out = Path(conversion.out).resolve()
+    _check_splits(conversion, conversion.scan.clips, allow_empty_split)
     prepare_output(out, conversion.source, conversion.scan.input_folders)
     check_real_folders(out, _our_folders(conversion))
     with OutputLock(out):
         remove_stale_temporaries(out, ["", *_our_folders(conversion)])
         clips, runnable = _runnable(conversion)
+        slicing = conversion.scan.slicing
         state = RunState(out=str(out), fps=TARGET_FPS, source=conversion.source, overwrite=bool(overwrite),
-                         fingerprint=_fingerprint({"options": conversion.scan.options, "version": __version__}),
-                         loader=conversion.scan.loader, resample=conversion.scan.options.get("resample", "auto"))
+                         fingerprint=_fingerprint({"options": conversion.scan.options, "version": __version__,
+                                                   **({} if slicing is None else {"slices": slicing.manifest()})}),
+                         loader=conversion.scan.loader, resample=conversion.scan.options.get("resample", "auto"),
+                         slicing=slicing)
         progress = progress or no_progress
         tracks_done = _audio_stage(conversion, runnable, state, jobs, progress)
         state = RunState(**{**asdict_shallow(state), "track_sha256": {k: t.sha256 for k, t in tracks_done.items()}})
         results = _clip_stage(runnable, tracks_done, state, conversion.source, jobs, progress)
         counts, errors = _finish(conversion, out, clips, results, tracks_done)
+    if conversion.scan.slicing is not None and not allow_empty_split:
+        _check_slices(counts)
     return ConversionResult(
         out=str(out), counts=counts, errors=errors,
         resumed=sum(1 for r in results.values() if r.resumed),

@@ -3,6 +3,12 @@
 The split lists describe what is valid on disk for the current inputs and
 options: a clip is listed when its outputs were written (now, or by an earlier
 run of the same inputs and options) -- not only when this run produced them.
+Membership always comes from the split of *this* run's scan.
+
+Two sets of lists: ``{split}.txt`` / ``train_val.txt`` / ``all.txt`` are the
+training clips the model repositories read (the slices ``{id}_slice{k}`` when
+the conversion slices, else the whole sequences); ``full_{split}.txt`` /
+``full_all.txt`` are the whole sequences, which the evaluation scores.
 """
 
 from __future__ import annotations
@@ -18,6 +24,7 @@ from ..folder_layout import (
     ALL_LIST,
     ERRORS_FILE,
     FEATURES_DIR,
+    full_list,
     HML_FPS,
     INDEX_FILE,
     MANIFEST_FILE,
@@ -33,6 +40,8 @@ __all__ = ["INDEX_COLUMNS", "write_lists", "write_statistics", "write_csv", "wri
 INDEX_COLUMNS = (
     "id", "source", "split", "genre", "situation", "speaker", "music_id", "bpm",
     "fps_in", "frames_in", "frames", "seconds", "status", "input",
+    # kind = sequence | slice; a slice's features are rows frame_start:frame_end (20 FPS) of `sequence`
+    "kind", "sequence", "frame_start", "frame_end",
 )
 
 #: Manifest description of the folders every conversion writes.
@@ -48,18 +57,38 @@ def _lines(ids) -> str:
     return "".join(i + "\n" for i in ids)
 
 
-def write_lists(out: Path, ok_rows: list) -> dict:
-    """``{split}.txt``, ``train_val.txt`` and ``all.txt`` of the valid clips; returns split -> ids."""
-    split_ids = {split: [row["id"] for row in ok_rows if row["split"] == split] for split in SPLITS}
+def _write_set(out: Path, rows: list, name_of) -> dict:
+    split_ids = {split: [row["id"] for row in rows if row["split"] == split] for split in SPLITS}
     for split in SPLITS:
-        save_text(out / f"{split}.txt", _lines(split_ids[split]))
-    save_text(out / TRAIN_VAL_LIST, _lines(split_ids["train"] + split_ids["val"]))
-    save_text(out / ALL_LIST, _lines(row["id"] for row in ok_rows))
+        save_text(out / name_of(split), _lines(split_ids[split]))
     return split_ids
+
+
+def write_lists(out: Path, ok_rows: list, slice_rows: list | None = None) -> tuple[dict, dict]:
+    """The training lists and the whole-sequence lists; returns (split -> training ids, split -> sequence ids).
+
+    Parameters
+    ----------
+    ok_rows : list of dict
+        Index rows of the valid whole sequences.
+    slice_rows : list of dict, optional
+        Index rows of their training slices; ``None``: the conversion does not
+        slice, and the training lists list the whole sequences.
+    """
+    full_ids = _write_set(out, ok_rows, full_list)
+    save_text(out / full_list("all"), _lines(row["id"] for row in ok_rows))
+    training = ok_rows if slice_rows is None else slice_rows
+    split_ids = _write_set(out, training, lambda split: f"{split}.txt")
+    save_text(out / TRAIN_VAL_LIST, _lines(split_ids["train"] + split_ids["val"]))
+    save_text(out / ALL_LIST, _lines(row["id"] for row in training))
+    return split_ids, full_ids
 
 
 def write_statistics(out: Path, split_ids: dict, ok_rows: list, *, split: str = "train") -> dict:
     """``Mean.npy`` / ``Std.npy`` of the train split (of every valid clip when there is none).
+
+    ``split_ids`` / ``ok_rows`` are the training clips: the slices when the
+    conversion slices, i.e. the statistics of what the loaders see.
 
     ``split="all"`` (HumanML3D's own build, as ``cal_mean_variance``): every
     valid clip, streamed one file at a time (the full dataset is ~4 GB of features).

@@ -30,6 +30,10 @@ from .normalization import N_FEATURES, _valid_stats
 from ..folder_layout import AUDIO_DIR, FEATURES_DIR, HML_FPS, JOINTS_DIR, TEXTS_DIR  # noqa: F401 (re-exported)
 
 
+#: ``ConvertedFolder(missing_clips=...)`` choices.
+MISSING_CLIPS = ("error", "skip")
+
+
 def npy_header(path: Path) -> tuple[tuple[int, ...], np.dtype]:
     """Shape and dtype of a ``.npy`` file, reading only its header (:func:`motionkit.io.read_npy_header`:
     regular files only, numeric dtypes only, claimed size checked against the file and the limits).
@@ -70,6 +74,12 @@ class ConvertedFolder:
         Frame rate of the arrays, used to turn caption spans (seconds) into
         frames.  HumanML3D-layout folders are 20 FPS; when ``manifest.json``
         has a numeric ``"fps"`` entry it must agree.
+    missing_clips : {"error", "skip"}, keyword-only
+        What to do with ids of a split list whose ``new_joint_vecs/{id}.npy``
+        is absent (a partial download): ``"error"`` (default) raises when the
+        clip is read; ``"skip"`` leaves them out of :meth:`split_ids`, lists
+        them in :attr:`missing` and warns with their number (the model
+        repositories' loaders skip them silently).
 
     Attributes
     ----------
@@ -80,6 +90,8 @@ class ConvertedFolder:
     manifest : dict
         ``manifest.json`` when present, else ``{}``.
     fps : float
+    missing : dict
+        ``{split: [ids]}`` of the clips skipped by ``missing_clips="skip"``.
 
     Raises
     ------
@@ -94,7 +106,11 @@ class ConvertedFolder:
     >>> features = folder.load_features(ids[0])  # (T, 263)      # doctest: +SKIP
     """
 
-    def __init__(self, root, *, fps: float = HML_FPS):
+    def __init__(self, root, *, fps: float = HML_FPS, missing_clips: str = "error"):
+        if missing_clips not in MISSING_CLIPS:
+            raise ParameterError(f"missing_clips must be one of {MISSING_CLIPS}, got {missing_clips!r}")
+        self.missing_clips = missing_clips
+        self.missing: dict[str, list[str]] = {}
         self.root = Path(root)
         if not self.root.is_dir():
             raise ParameterError(f"converted folder {self.root} does not exist or is not a folder")
@@ -178,7 +194,22 @@ class ConvertedFolder:
                     break
                 seen.add(clip_id)
             raise ParameterError(f"{path}: id {duplicate!r} is listed more than once")
+        if self.missing_clips == "skip":
+            ids = self._present(split, ids)
         return ids
+
+    def _present(self, split: str, ids: list[str]) -> list[str]:
+        """``ids`` without those whose features file is absent (``missing_clips="skip"``), counted and warned."""
+        absent = [clip_id for clip_id in ids if not self.features_path(clip_id).is_file()]
+        self.missing[split] = absent
+        if absent:
+            import warnings
+
+            warnings.warn(f"{len(absent)} of {len(ids)} clips of split list {split}.txt are not in "
+                          f"{self.root / FEATURES_DIR} and are skipped (missing_clips='skip'; first: {absent[0]})",
+                          stacklevel=3)
+        absent_set = set(absent)
+        return [clip_id for clip_id in ids if clip_id not in absent_set]
 
     @property
     def has_texts(self) -> bool:
@@ -207,7 +238,9 @@ class ConvertedFolder:
         """Shape of ``new_joint_vecs/{id}.npy`` (header only), checked to be (T, 263)."""
         path = self.features_path(clip_id)
         if not path.is_file():
-            raise ParameterError(f"features of clip {clip_id!r} not found: {path}")
+            raise ParameterError(
+                f"features of clip {clip_id!r} not found: {path} (a split list names a clip that is not in the "
+                "folder; ConvertedFolder(..., missing_clips='skip') skips such clips and reports how many)")
         shape, dtype = npy_header(path)
         if len(shape) != 2 or shape[1] != N_FEATURES or shape[0] < 1:
             raise ParameterError(f"{path} must have shape (T, {N_FEATURES}), got {shape}")

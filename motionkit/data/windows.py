@@ -303,7 +303,10 @@ class MotionWindows:
     def _scan_clips(self, split: str, max_audio_mismatch: int):
         """The clips of ``split`` with at least one caption span of ``min_frames``; the others in ``skipped``."""
         clips, audio_dim = [], None
-        for clip_id in self.folder.split_ids(split):
+        ids = self.folder.split_ids(split)
+        for clip_id in self.folder.missing.get(split, []):
+            self.skipped[clip_id] = "not in the folder (missing_clips='skip')"
+        for clip_id in ids:
             n_frames = self.folder.features_shape(clip_id)[0]
             if self.with_audio:
                 n_frames, audio_dim = self._audio_frames(clip_id, n_frames, audio_dim, max_audio_mismatch)

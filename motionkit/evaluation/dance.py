@@ -53,6 +53,7 @@ from ..aist_names import music_id_of, music_tempo, sequence_name_in
 from ..audio.beats import music_beats
 from ..exceptions import ParameterError
 from ..features.bounds import valid_position_range
+from ..folder_layout import full_list
 from ..features.resample import resample
 from ..features.stillness import is_too_still, still_note
 from ..io import InputFileError, load_npy
@@ -179,9 +180,11 @@ def reference_paths(gt_dir, *, split: str | None = None) -> dict[str, Path]:
     gt_dir : str or Path
         The folder.
     split : str, optional
-        Name of a split list in ``gt_dir`` (``"test"`` reads ``test.txt``;
-        several joined with ``+``, e.g. ``"test+val"``).  ``None``: every clip
-        (Bailando's bank of all AIST++ sequences but the ignore list).
+        Name of a split list in ``gt_dir``: ``"test"`` reads the whole-sequence
+        list ``full_test.txt`` when present (a converter's ``test.txt`` lists
+        training slices), else ``test.txt``; several joined with ``+``, e.g.
+        ``"test+val"``.  ``None``: every clip (Bailando's bank of all AIST++
+        sequences but the ignore list).
 
     Returns
     -------
@@ -196,7 +199,9 @@ def reference_paths(gt_dir, *, split: str | None = None) -> dict[str, Path]:
     if split is not None:
         wanted = []
         for name in split.split("+"):
-            list_path = root / f"{name}.txt"
+            list_path = root / full_list(name)
+            if not list_path.is_file():
+                list_path = root / f"{name}.txt"
             if not list_path.is_file():
                 raise ParameterError(f"split list not found: {list_path}")
             wanted += [line.strip() for line in list_path.read_text().splitlines() if line.strip()]

@@ -20,7 +20,7 @@ Reference bank (``reference``):
   Bailando's reference; the conversion's own error enters the FIDs.
 
 Which clips the bank holds (``bank``): ``"all"`` (default, Bailando's: every
-clip of the folder, ``all.txt``) or ``"evaluated"`` (the evaluated splits' own
+whole sequence of the folder, ``full_all.txt``, else ``all.txt``) or ``"evaluated"`` (the evaluated splits' own
 clips: generated and real sets of the same music, where a perfect model scores
 FID 0).
 """
@@ -41,13 +41,21 @@ ClipSampler = Callable[[str, np.ndarray, str, int, int], np.ndarray]
 
 
 def split_clips(data_dir, splits) -> list[str]:
-    """Clip ids of the split lists ``{split}.txt`` of a converted folder, sorted, without repeats."""
+    """Clip ids of the whole sequences of split lists of a converted folder, sorted, without repeats.
+
+    ``full_{split}.txt`` (the whole sequences of a folder whose ``{split}.txt``
+    lists training slices, the paper's protocol: "the complete dance motion
+    sequences from the validation and test sets") when present, else ``{split}.txt``.
+    """
     from motionkit import ParameterError
+    from motionkit.folder_layout import full_list
 
     root = Path(data_dir)
     ids: set[str] = set()
     for split in splits:
-        path = root / f"{split}.txt"
+        path = root / full_list(split)
+        if not path.is_file():
+            path = root / f"{split}.txt"
         if not path.is_file():
             raise ParameterError(f"split list not found: {path}")
         ids.update(line.strip() for line in path.read_text(encoding="utf-8").splitlines() if line.strip())
