@@ -16,8 +16,8 @@ import click
 @click.command("demo")
 @click.option("--workdir", type=click.Path(file_okay=False),
               help="Where to write the corpus (WORKDIR/aist) and the output (WORKDIR/out); default: a new temp folder.")
-@click.option("--sequences", "-n", type=click.IntRange(2, 200), default=8, show_default=True,
-              help="Number of synthetic dances.")
+@click.option("--sequences", "-n", type=click.IntRange(3, 200), default=8, show_default=True,
+              help="Number of synthetic dances: one val, one test, one in the ignore list (from 4), the rest train.")
 @click.option("--seed", type=int, default=0, show_default=True, help="Seed of the dances and durations.")
 @click.option("--jobs", "-j", type=click.IntRange(min=1), default=None,
               help="Worker processes (default: CPU cores, at most 4).")
@@ -45,7 +45,8 @@ def demo(workdir, sequences, seed, jobs) -> None:
     elif corpus.exists() and any(corpus.iterdir()):
         raise click.ClickException(f"{corpus} exists and was not written by motionkit demo; choose another --workdir")
     if not stamp_path.is_file():
-        make_aist_corpus(corpus, durations=durations, seed=seed)
+        # every split gets a dance, so that every model repository's loader has a clip to load
+        make_aist_corpus(corpus, durations=durations, seed=seed, num_ignored=1 if sequences >= 4 else 0)
         stamp_path.write_text(json.dumps(stamp), encoding="utf-8")
     click.echo(f"synthetic AIST++ corpus: {corpus} ({sequences} dances, click-track music)", err=True)
     jobs = jobs or min(4, default_jobs())

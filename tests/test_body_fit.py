@@ -80,7 +80,7 @@ def test_fit_on_the_converted_demo_corpus_reproduces_its_263(tmp_path):
     root = tmp_path / "aist"
     info = make_aist_corpus(root, durations=(5.0, 6.0), music=False, num_val=0, num_test=0, num_ignored=0)
     result = CliRunner().invoke(cli, ["convert", "aist++", str(root), str(tmp_path / "out"), "-j", "1", "-q",
-                                      "--no-audio"])
+                                      "--no-audio", "--allow-empty-split"])  # two train dances
     assert result.exit_code == 0, result.output
     for name in info["names"]:
         joints = np.load(tmp_path / "out" / "joints60" / f"{name}.npy")[::3, :22].astype(np.float64)

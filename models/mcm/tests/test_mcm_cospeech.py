@@ -57,7 +57,7 @@ def beat_folder(tmp_path_factory):
         writer.writerow(["id", "type"])
         writer.writerows(CLIPS.items())
     out = root.parent / "out"
-    run_conversion(beat_conversion(root, out), jobs=1)
+    run_conversion(beat_conversion(root, out), jobs=1, allow_empty_split=True)  # 2 train clips, 1 test, no val
     return {"root": root, "out": out}
 
 
