@@ -54,7 +54,7 @@ def test_demo_train_sample_eval_fit_export_render(demo_folder, tmp_path):
     fit = tmp_path / "fit.npz"
     _run(motionkit, "fit", "smpl", sample, fit, "--max-evaluations", 3)
     with np.load(fit) as parameters:
-        assert parameters["smpl_poses"].shape == (100, 72) and float(parameters["fps"]) == 20.0
+        assert parameters["smpl_poses"].shape == (100, 72) and float(np.ravel(parameters["fps"])[0]) == 20.0
     bvh = tmp_path / "dance.bvh"
     _run(motionkit, "export", "bvh", fit, bvh)
     parsed = read_bvh(bvh.read_text())

@@ -306,3 +306,12 @@ def test_humanml3d_from_amass(test_data_dir, tmp_path):
             for line in (out / "texts" / f"{clip}.txt").read_text().splitlines():
                 parse_text_line(line)
     assert len(np.load(out / "new_joint_vecs" / "000000.npy")) == 59  # 60 frames: HumanML3D's T - 1
+
+
+def test_slice_options_are_usage_errors(tmp_path):
+    for args, message in ((["--slice-window", "12"], "the slice window must be 3.25 to 10 s"),
+                          (["--slice-stride", "0"], "the slice stride must be at least 0.05 s"),
+                          (["--slices", "none", "--slice-window", "5"], "need slices")):
+        result = CliRunner().invoke(cli, ["convert", "aist++", str(tmp_path), str(tmp_path / "out"), *args])
+        assert result.exit_code == 2 and message in result.output, result.output
+    assert not (tmp_path / "out").exists()

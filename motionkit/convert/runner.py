@@ -143,7 +143,8 @@ def _runnable(conversion: Conversion) -> tuple[list, list]:
         duplicates = sorted({i for i in ids if ids.count(i) > 1})
         raise MotionkitError(f"several input files map to the same output id: {', '.join(duplicates[:5])}")
     if conversion.scan.slicing is not None:
-        taken = [i for i in ids if _SLICE_ID.match(i) and _SLICE_ID.match(i).group(1) in set(ids)]
+        known = set(ids)
+        taken = [i for i in ids if _SLICE_ID.match(i) and _SLICE_ID.match(i).group(1) in known]
         if taken:
             raise MotionkitError(f"input {taken[0]!r} has the name of a training slice of {taken[0].rsplit('_', 1)[0]!r}; "
                                  "rename it or convert with --slices none")
