@@ -268,7 +268,7 @@ def test_real_amass_file_end_to_end_with_the_fixes(amass_dir, build_dir, tmp_pat
     result = CliRunner().invoke(cli, [
         "convert", "humanml3d", str(out), "--amass", str(tmp_path / "amass"), "--index", str(index), "--texts",
         str(texts), "--body-models", str(build_dir / "inputs" / "body_models"), "-j", "1", "-q",
-        "--fix-downsampling", "--fix-gender", "--fix-hands"])
+        "--fix-downsampling", "--fix-gender", "--fix-hands", "--allow-empty-split"])  # no --splits: no list
     assert result.exit_code == 0, result.output
     manifest = json.loads((out / "manifest.json").read_text())
     assert manifest["options"]["fix_downsampling"] and manifest["options"]["fix_gender"]

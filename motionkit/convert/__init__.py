@@ -6,7 +6,8 @@
   :data:`DATASETS` lists them by name;
 - :func:`run_conversion`: the runner (process pool, resume, staging, lists,
   statistics, manifest); :func:`aist_conversion` / :func:`beat_conversion`
-  scan one dataset.
+  scan one dataset;
+- :mod:`.slicing`: the training slices ``{id}_slice{k}`` every model repository's loader keeps.
 """
 
 from ..audio.features import AUDIO_FEATURE_DIM, AUDIO_RECIPE, audio_features
@@ -14,8 +15,10 @@ from ..synthetic import make_aist_corpus, synthesize_dance
 from . import aistpp, beat2, humanml3d
 from .aistpp import aist_conversion, music_bpm, parse_sequence_name
 from .beat2 import beat_conversion
-from .dataset import AudioTrack, Clip, Conversion, Dataset, DatasetScan, InputError, Motion, OutputFolderError
+from .dataset import (AudioTrack, Clip, Conversion, Dataset, DatasetScan, EmptySplitError, InputError, Motion,
+                      OutputFolderError)
 from .runner import ConversionResult, run_conversion
+from .slicing import SLICE_PRESETS, SliceSpec, slice_spec
 
 #: Every dataset module's declaration, by source name.
 DATASETS = {dataset.name: dataset for dataset in (aistpp.DATASET, beat2.DATASET, humanml3d.DATASET)}
@@ -34,6 +37,10 @@ __all__ = [
     "ConversionResult",
     "InputError",
     "OutputFolderError",
+    "EmptySplitError",
+    "SliceSpec",
+    "SLICE_PRESETS",
+    "slice_spec",
     "audio_features",
     "AUDIO_FEATURE_DIM",
     "AUDIO_RECIPE",
