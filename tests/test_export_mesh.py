@@ -144,7 +144,8 @@ def test_fit_command_writes_what_convert_aistpp_reads_back(tmp_path, aistpp_dir)
     fitted = safe_load_pickle(root / "motions" / "gJS_sBM_cAll_d03_mJS2_ch07.pkl")
     assert sorted(fitted) == ["smpl_poses", "smpl_scaling", "smpl_trans"]
     assert all(value.dtype == np.float64 for value in fitted.values())
-    result = invoke("convert", "aist++", root, tmp_path / "out", "--no-audio", "-j", "1", "-q")
+    result = invoke("convert", "aist++", root, tmp_path / "out", "--no-audio", "-j", "1", "-q",
+                    "--allow-empty-split")  # one fitted dance: no val / test
     assert result.exit_code == 0, result.output
     # The converter's 20 FPS joints (frames 0, 3, ...) of the 60 FPS fit are the input motion.
     converted = np.load(tmp_path / "out" / "joints60" / "gJS_sBM_cAll_d03_mJS2_ch07.npy")[::3, :22]
