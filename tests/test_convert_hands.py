@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+import csv
 import json
 
 import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from motionkit.features import body_channels, joints_to_features, resample
+from motionkit.features import body_channels, joints_to_features, mean_std, resample
 from motionkit.features.mirror import mirror_features, mirror_joints
 from motionkit.skeleton_spec import BODY_HANDS52
 from motionkit_cli.main import cli
@@ -21,8 +22,8 @@ def hml_hands(test_data_dir, tmp_path_factory):
     inputs = test_data_dir / "humanml3d_build" / "inputs"
     out = tmp_path_factory.mktemp("hands") / "out"
     args = ["convert", "humanml3d", str(out), "--amass", str(inputs / "amass"), "--index", str(inputs / "index.csv"),
-            "--texts", str(inputs / "texts"), "--body-models", str(inputs / "body_models"), "-j", "1", "-q",
-            "--raw-joints", "--hands"]
+            "--texts", str(inputs / "texts"), "--splits", str(inputs / "splits"), "--body-models",
+            str(inputs / "body_models"), "-j", "1", "-q", "--raw-joints", "--hands"]
     result = CliRunner().invoke(cli, args)
     return out, result
 
@@ -81,11 +82,15 @@ def test_beat_hands_need_the_smplx_model(beat_root, tmp_path):  # noqa: F811
 def test_beat_hands_are_smplx_fk_of_all_55_joints(beat_root, smplx_model_file, tmp_path):  # noqa: F811
     path, model = smplx_model_file
     out = tmp_path / "out"
-    CliRunner().invoke(cli, ["convert", "beat", str(beat_root), str(out), "-j", "1", "-q", "--no-audio",
-                             "--body-model", str(path), "--hands", "--mirror"])
+    result = CliRunner().invoke(cli, ["convert", "beat", str(beat_root), str(out), "-j", "1", "-q", "--no-audio",
+                                      "--body-model", str(path), "--hands", "--mirror"])
+    # The fixture's broken files fail by name (exit 1); every good clip is checked below.
+    assert result.exit_code in (0, 1) and "Traceback" not in result.output, result.output
     rest = model["J_regressor"] @ model["v_template"]
     parents = model["kintree_table"][0].astype(np.int64)
     parents[0] = -1
+    with open(out / "index.csv", newline="") as handle:
+        index = list(csv.DictReader(handle))
     for clip in CLIPS:
         data = np.load(beat_root / "smplxflame_30" / f"{clip}.npz")
         betas = data["betas"]
@@ -98,6 +103,25 @@ def test_beat_hands_are_smplx_fk_of_all_55_joints(beat_root, smplx_model_file, t
                                       np.load(out / "new_joint_vecs" / f"{clip}.npy"))
         np.testing.assert_array_equal(np.load(out / "new_joint_vecs_hands" / f"M{clip}.npy"),
                                       mirror_features(hands, BODY_HANDS52))
+        joints52_20 = resample(joints52, 30, 20)
+        slices = [row for row in index if row["sequence"] == clip and row["kind"] == "slice"]
+        assert slices, f"{clip}: no training slice"
+        for row in slices:  # each slice's hands are its own frames' representation, like its 263
+            start, end = int(row["frame_start"]), int(row["frame_end"])
+            sliced = np.load(out / "new_joint_vecs_hands" / f"{row['id']}.npy")
+            np.testing.assert_allclose(sliced, joints_to_features(joints52_20[start:end + 1], BODY_HANDS52),
+                                       atol=2e-4)
+            np.testing.assert_array_equal(sliced[:, body_channels(BODY_HANDS52)],
+                                          np.load(out / "new_joint_vecs" / f"{row['id']}.npy"))
+            np.testing.assert_array_equal(np.load(out / "new_joint_vecs_hands" / f"M{row['id']}.npy"),
+                                          mirror_features(sliced, BODY_HANDS52))
+    # The hand statistics are those of the clips the training loaders read, as Mean.npy's are.
+    train = (out / "train.txt").read_text().split()
+    assert train and all("_slice" in clip_id for clip_id in train)
+    mean, std = mean_std([np.load(out / "new_joint_vecs_hands" / f"{clip_id}.npy") for clip_id in train],
+                         spec=BODY_HANDS52)
+    np.testing.assert_array_equal(np.load(out / "Mean_hands.npy"), mean)
+    np.testing.assert_array_equal(np.load(out / "Std_hands.npy"), std)
 
 
 def test_convert_kit_reproduces_text_to_motion_and_refuses_a_missing_target(tmp_path, humanml3d_dir):

@@ -132,12 +132,18 @@ class Motion:
         HumanML3D caption lines (``caption#tok/POS ...#start#end``).
     extra_arrays : dict
         Other arrays to save, folder name -> array (``{"joints60": (N, 24, 3)}``).
-        Whole sequences only: training slices do not get them.
+        Whole sequences only: training slices get ``slice_arrays``' instead.
     span_captions : callable, optional
         ``span_captions(start_s, end_s) -> list of str``: the caption lines of
         the part ``[start_s, end_s)`` (seconds from the first frame), for the
         training slices (BEAT2: the words spoken then).  ``None``: every slice
         has ``captions``.
+    slice_arrays : callable, optional
+        ``slice_arrays(start, end) -> {folder: array}``: the extra arrays of
+        the training slice of 20-FPS frames ``[start, end)``, computed from
+        that part alone as the slice's 263 is (``--hands``: a representation
+        relative to its first frame cannot be cut out of the whole
+        sequence's rows).  ``None``: slices get no extra arrays.
     """
 
     joints: np.ndarray
@@ -145,6 +151,7 @@ class Motion:
     captions: list = field(default_factory=list)
     extra_arrays: dict = field(default_factory=dict)
     span_captions: Callable[[float, float], list] | None = None
+    slice_arrays: Callable[[int, int], dict] | None = None
 
 
 @dataclass

@@ -40,26 +40,38 @@ HANDS_LAYOUT = {
 HANDS_OPTIONS = {"hands": "52-joint body + hands features (BODY_HANDS52, 623 channels, feet threshold 0.002)"}
 
 
-def hand_arrays(joints, fps_in: float, *, resample_method: str = "auto") -> dict:
-    """The two ``--hands`` arrays of one clip's ``(T, >= 52, 3)`` body + hand joints at ``fps_in``.
+def hand_joints_20(joints, fps_in: float, *, resample_method: str = "auto") -> np.ndarray:
+    """A clip's ``(T, >= 52, 3)`` body + hand joints at ``fps_in`` -> ``(T', 52, 3)`` at 20 FPS.
 
-    Resampled to 20 FPS exactly as the runner resamples the body
-    (``resample(..., method=resample_method)``), then
-    :func:`~motionkit.features.joints_to_features` with ``BODY_HANDS52``.
+    Resampled exactly as the runner resamples the body
+    (``resample(..., method=resample_method)``).
     """
-    from ..exceptions import ParameterError
-    from ..features import features_to_joints, joints_to_features, resample
+    from ..features import resample
 
     joints = np.asarray(joints, dtype=np.float64)
     if joints.ndim != 3 or joints.shape[1] < 52 or joints.shape[2] != 3:
         raise InputError(f"--hands needs (T, 52, 3) body + hand joints, the loader gave {joints.shape}")
-    joints_20 = resample(joints[:, :52], fps_in, HML_FPS, method=resample_method)
+    return resample(joints[:, :52], fps_in, HML_FPS, method=resample_method)
+
+
+def hand_arrays_20(joints_20) -> dict:
+    """The two ``--hands`` arrays of ``(T, 52, 3)`` body + hand joints at 20 FPS:
+    :func:`~motionkit.features.joints_to_features` with ``BODY_HANDS52`` and its decoded joints."""
+    from ..exceptions import ParameterError
+    from ..features import features_to_joints, joints_to_features
+
     try:
         features = joints_to_features(joints_20, BODY_HANDS52)
     except ParameterError as error:
         raise InputError(f"body + hands features: {error}") from None
     return {HANDS_FEATURES_DIR: features,
             HANDS_JOINTS_DIR: np.asarray(features_to_joints(features, BODY_HANDS52), dtype=np.float32)}
+
+
+def hand_arrays(joints, fps_in: float, *, resample_method: str = "auto") -> dict:
+    """The two ``--hands`` arrays of one clip's ``(T, >= 52, 3)`` body + hand joints at ``fps_in``
+    (:func:`hand_joints_20`, then :func:`hand_arrays_20`)."""
+    return hand_arrays_20(hand_joints_20(joints, fps_in, resample_method=resample_method))
 
 
 @dataclass(eq=False)
@@ -84,9 +96,12 @@ class BeatBodyHandsLoader:
         parents = np.asarray(self.inner.body_model.parents[:55])
         joints55 = forward_kinematics(poses[:, :165].reshape(len(poses), 55, 3), rest_joints=rest, parents=parents,
                                       translation=trans)
-        arrays = hand_arrays(smplx_body_hand_joints(joints55), motion.fps, resample_method=self.resample)
+        joints_20 = hand_joints_20(smplx_body_hand_joints(joints55), motion.fps, resample_method=self.resample)
+        # Each training slice's hand features come from its own frames, as its 263 does.
         return Motion(joints=motion.joints, fps=motion.fps, captions=motion.captions,
-                      extra_arrays={**motion.extra_arrays, **arrays})
+                      extra_arrays={**motion.extra_arrays, **hand_arrays_20(joints_20)},
+                      span_captions=motion.span_captions,
+                      slice_arrays=lambda start, end: hand_arrays_20(joints_20[start:end]))
 
 
 def hands_statistics(out, statistics_split: str = "train") -> int:

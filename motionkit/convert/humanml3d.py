@@ -318,9 +318,11 @@ def resolve_source(source_path: str, *, amass: Path, humanact12: Path | None):
 
 def _read_splits(splits: Path | None) -> tuple:
     membership, inputs, warnings = {}, {}, []
+    if splits is None:
+        return membership, inputs, ["no --splits folder: the clips get no train/val/test split"]
     for split in ("train", "val", "test"):
-        path = None if splits is None else splits / f"{split}.txt"
-        if path is None or not path.is_file():
+        path = splits / f"{split}.txt"
+        if not path.is_file():
             warnings.append(f"no {split}.txt in {splits}: its clips get no split")
             continue
         for line in path.read_text(encoding="utf-8").split():

@@ -210,6 +210,9 @@ def _slices(state: RunState, clip: Clip, motion, joints_20, audio_rows, row: dic
         captions = motion.span_captions(start / state.fps, end / state.fps) if motion.span_captions else \
             motion.captions
         staged = {FEATURES_DIR: features, JOINTS_DIR: new_joints}
+        if motion.slice_arrays is not None:
+            staged.update({folder: np.asarray(array, dtype=np.float32)
+                           for folder, array in motion.slice_arrays(start, end).items()})
         if audio_rows is not None:
             staged[AUDIO_DIR] = audio_rows[start:start + len(features)]
         for folder, array in staged.items():

@@ -50,10 +50,14 @@ class MirroringLoader:
         if motion.span_captions is not None:
             def span_captions(start_s, end_s, inner=motion.span_captions):
                 return mirror_caption_lines(inner(start_s, end_s))
+        slice_arrays = None
+        if motion.slice_arrays is not None:
+            def slice_arrays(start, end, inner=motion.slice_arrays):
+                return {name: _mirror_array(a) for name, a in inner(start, end).items()}
         return Motion(joints=mirror_joints(motion.joints), fps=motion.fps,
                       captions=mirror_caption_lines(motion.captions),
                       extra_arrays={name: _mirror_array(a) for name, a in motion.extra_arrays.items()},
-                      span_captions=span_captions)
+                      span_captions=span_captions, slice_arrays=slice_arrays)
 
 
 def with_mirrors(scan: DatasetScan) -> DatasetScan:
