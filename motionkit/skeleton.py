@@ -122,3 +122,17 @@ def bone_lengths(joints, parents=T2M_PARENTS):
     lengths = xp.concat([xp.zeros_like(lengths[..., :1]), lengths], axis=-1)
     # numpy: computed in the input's precision, returned as float64.
     return xp.astype(lengths, xp.float64) if is_numpy else lengths
+
+#: Parent of each of the 55 SMPL-X joints (``kintree_table[0]`` of ``SMPLX_NEUTRAL_2020.npz``, root = -1):
+#: the 22 body joints, jaw (22) and the eyes (23, 24) on the head, then 15 left-hand joints on the
+#: left wrist (20) and 15 right-hand joints on the right wrist (21), three per finger
+#: (vchoutas/smplx ``joint_names.py``; the BEAT2 / EMAGE ``poses`` layout).
+SMPLX_PARENTS = np.array(
+    list(SMPL_PARENTS[:22]) + [15, 15, 15]
+    + [20, 25, 26, 20, 28, 29, 20, 31, 32, 20, 34, 35, 20, 37, 38]
+    + [21, 40, 41, 21, 43, 44, 21, 46, 47, 21, 49, 50, 21, 52, 53],
+    dtype=np.int64,
+)
+SMPLX_PARENTS.setflags(write=False)
+#: Number of SMPL-X joints (``poses`` of BEAT2 / EMAGE have 3 x 55 = 165 columns).
+SMPLX_NUM_JOINTS = 55

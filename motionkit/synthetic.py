@@ -26,7 +26,9 @@ from .aist_names import music_tempo as music_bpm
 from .io import save_text
 
 __all__ = ["synthesize_dance", "click_track", "burst_track", "write_wav", "make_aist_corpus", "DEMO_MUSIC_IDS",
-           "walking", "turning", "standing", "jumping", "short_clip", "all_motions", "MOTION_FPS"]
+           "walking", "turning", "standing", "jumping", "short_clip", "all_motions", "MOTION_FPS",
+           "synthetic_smplx_model", "smplx_pose_walk", "beat2_motion", "gesture_positions", "semantic_labels",
+           "make_beat2_corpus"]
 
 #: Music ids of the demo corpus (one per tempo family, incl. House's 5-BPM steps).
 DEMO_MUSIC_IDS = ("mBR0", "mPO2", "mHO3", "mJB5")
@@ -369,3 +371,110 @@ def all_motions() -> dict:
         "short2": short_clip(2),
         "short4": short_clip(4, seed=5),
     }
+
+
+# --------------------------------------------------------------------------- co-speech (BEAT2 layout)
+#
+# A BEAT2 language folder in miniature (``docs/cospeech_metrics.md``): a random SMPL-X-layout body model
+# (55 joints, 300 shape + 100 expression directions, as ``SMPLX_NEUTRAL_2020.npz``; never a real model),
+# smooth random SMPL-X motions with expressions, BEAT-style semantic labels, and a split table.
+
+
+def synthetic_smplx_model(seed: int = 5, num_vertices: int = 600) -> dict:
+    """Arrays of a random SMPL-X-layout model file (``np.savez(path, **model)``), float32 like smplx's.
+
+    55 joints with the SMPL-X tree, ``shapedirs`` with 300 shape + 100 expression
+    columns (the 2020 layout ``smplx`` and the BEAT2 tools expect), dense random
+    pose correctives, peaked skinning weights, and the extra keys ``smplx.SMPLX``
+    reads.  ``num_vertices`` is far below SMPL-X's 10475: joints, positions and
+    the face metrics do not depend on it.
+    """
+    from .skeleton import SMPLX_PARENTS
+
+    rng = np.random.default_rng(seed)
+    regressor = np.zeros((55, num_vertices))
+    for joint in range(55):  # each joint: a convex mix of six vertices
+        chosen = rng.choice(num_vertices, 6, replace=False)
+        weights = rng.uniform(0.1, 1.0, 6)
+        regressor[joint, chosen] = weights / weights.sum()
+    model = {"v_template": rng.normal(0, 0.3, (num_vertices, 3)),
+             "shapedirs": rng.normal(0, 0.002, (num_vertices, 3, 400)), "J_regressor": regressor}
+    model["posedirs"] = rng.normal(0, 0.001, (num_vertices, 3, 9 * 54))
+    skin = rng.uniform(0, 1, (num_vertices, 55)) ** 8
+    model["weights"] = skin / skin.sum(axis=1, keepdims=True)
+    model = {key: value.astype(np.float32) for key, value in model.items()}
+    model["kintree_table"] = np.stack([np.where(SMPLX_PARENTS < 0, 4294967295, SMPLX_PARENTS),
+                                       np.arange(55)]).astype(np.int64)
+    model["f"] = rng.integers(0, num_vertices, (200, 3)).astype(np.int64)
+    model.update(hands_componentsl=np.eye(45), hands_componentsr=np.eye(45), hands_meanl=np.zeros(45),
+                 hands_meanr=np.zeros(45), lmk_faces_idx=np.arange(51), lmk_bary_coords=np.full((51, 3), 1 / 3))
+    return model
+
+
+def smplx_pose_walk(seed: int, frames: int) -> np.ndarray:
+    """Smooth random SMPL-X axis-angle poses ``(frames, 165)``: a random offset plus a random walk."""
+    rng = np.random.default_rng(seed)
+    return rng.normal(0, 0.3, (1, 165)) + np.cumsum(rng.normal(0, 0.02, (frames, 165)), axis=0)
+
+
+def beat2_motion(seed: int, frames: int, *, betas_seed: int = 99) -> dict:
+    """The arrays of one BEAT2 ``smplxflame_30/{id}.npz`` (poses, trans, betas, expressions, 30 FPS), float32."""
+    rng = np.random.default_rng(seed + 1000)
+    return {"poses": smplx_pose_walk(seed, frames).astype(np.float32),
+            "trans": np.cumsum(rng.normal(0, 0.01, (frames, 3)), axis=0).astype(np.float32),
+            "betas": (0.5 * np.random.default_rng(betas_seed).standard_normal(300)).astype(np.float32),
+            "expressions": np.cumsum(rng.normal(0, 0.1, (frames, 100)), axis=0).astype(np.float32),
+            "mocap_frame_rate": np.array(30)}
+
+
+def gesture_positions(seed: int, frames: int, joints: int = 55, fps: float = 30.0) -> np.ndarray:
+    """Smooth joint positions ``(frames, joints, 3)`` (metres): a rest pose plus two 0.3-3 Hz sinusoids per axis."""
+    rng = np.random.default_rng(seed)
+    time = np.arange(frames)[:, None, None, None] / fps
+    freq = rng.uniform(0.3, 3.0, (1, joints, 3, 2))
+    phase = rng.uniform(0, 2 * np.pi, (1, joints, 3, 2))
+    amplitude = rng.uniform(0.005, 0.05, (1, joints, 3, 2))
+    rest = rng.normal(0, 0.3, (joints, 3))
+    return rest + np.sum(amplitude * np.sin(2 * np.pi * freq * time + phase), axis=-1)
+
+
+def semantic_labels(seed: int, seconds: float) -> str:
+    """A BEAT ``sem`` file: tab-separated ``name, start, end, duration, score, keywords`` intervals."""
+    rng = np.random.default_rng(seed)
+    lines, start = [], 0.0
+    while start < seconds:
+        length = rng.uniform(0.3, 1.2)
+        if rng.uniform() < 0.6:
+            lines.append(f"beat\t{start:.3f}\t{start + length:.3f}\t{length:.3f}\t{rng.uniform(0.05, 0.9):.2f}\tword")
+        start += length + rng.uniform(0.0, 0.5)
+    return "\n".join(lines) + "\n"
+
+
+def make_beat2_corpus(root, clips, speech_wav, *, train_clip=("2_scott_0_9_9", 29, 100)) -> Path:
+    """Write a BEAT2 language folder: ``smplxflame_30/``, ``wave16k/``, ``sem/``, ``train_test_split.csv``.
+
+    Parameters
+    ----------
+    root : path
+    clips : sequence of (id, seed, frames)
+        The test clips (motion :func:`beat2_motion` of ``seed``, labels of ``seed``).
+    speech_wav : path
+        A 16 kHz wav copied as every clip's speech.
+    train_clip : (id, seed, frames)
+        One training clip, which the protocol must leave out.
+    """
+    import shutil
+
+    root = Path(root)
+    for folder in ("smplxflame_30", "wave16k", "sem"):
+        (root / folder).mkdir(parents=True, exist_ok=True)
+    rows = ["id,type"]
+    for name, seed, frames in clips:
+        np.savez(root / "smplxflame_30" / f"{name}.npz", **beat2_motion(seed, frames))
+        shutil.copyfile(speech_wav, root / "wave16k" / f"{name}.wav")
+        save_text(root / "sem" / f"{name}.txt", semantic_labels(seed, frames / 30))
+        rows.append(f"{name},test")
+    name, seed, frames = train_clip
+    np.savez(root / "smplxflame_30" / f"{name}.npz", **beat2_motion(seed, frames))
+    save_text(root / "train_test_split.csv", "\n".join(rows + [f"{name},train"]) + "\n")
+    return root
