@@ -16,6 +16,7 @@ The trace of the square root is computed as in :mod:`motionkit.metrics.fid`
 from __future__ import annotations
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from ..exceptions import ParameterError
 from ..util import valid_feature_matrix
@@ -56,7 +57,8 @@ def fgd(pred, gt, *, eps: float = FGD_EPS) -> float:
         raise ParameterError(f"eps must be a number >= 0, got {eps!r}") from None
     if not np.isfinite(eps) or eps < 0:
         raise ParameterError(f"eps must be a number >= 0, got {eps!r}")
-    with np.errstate(over="ignore", invalid="ignore"):
+    # 240 x 240 eigendecompositions: one BLAS thread is ~40 ms, a contended pool of them seconds.
+    with np.errstate(over="ignore", invalid="ignore"), threadpool_limits(limits=1, user_api="blas"):
         mu1, mu2 = pred.mean(axis=0), gt.mean(axis=0)
         sigma1 = np.atleast_2d(np.cov(pred, rowvar=False))
         sigma2 = np.atleast_2d(np.cov(gt, rowvar=False))

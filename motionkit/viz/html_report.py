@@ -115,6 +115,7 @@ def html_report(
     input_kind: str = "auto",
     max_sequences: int = 50,
     title: str = "motionkit evaluation report",
+    figures: Optional[dict] = None,
 ) -> str:
     """The report of an ``evaluate_dance`` / ``evaluate_embeddings`` result as one HTML string.
 
@@ -126,6 +127,9 @@ def html_report(
         The folders the result was computed from; with ``pred_dir`` every
         sequence (the first ``max_sequences``) gets a filmstrip, with
         ``music_dir`` also a beat plot.  Options as given to ``evaluate_dance``.
+    figures : dict, optional
+        Clip id -> matplotlib figures drawn under "Beats" (the co-speech report's
+        :func:`motionkit.viz.speech_beats_plot.plot_speech_beats`).
     """
     import pandas as pd
 
@@ -144,6 +148,12 @@ def html_report(
         cache: dict = {}
         body += [_sequence_section(c, files[c], music_dir=music_dir, fps=fps, protocol=protocol,
                                    input_kind=input_kind, beat_cache=cache) for c in shown]
+    if figures:
+        body.append("<h2>Beats</h2>")
+        body += [f'<div class="seq" id="beats-{html.escape(clip)}"><h3>{html.escape(clip)}</h3>'
+                 + "".join(f'<img class="beats" alt="beats of {html.escape(clip)}" src="{_png_data_uri(f)}">'
+                           for f in clip_figures) + "</div>"
+                 for clip, clip_figures in list(figures.items())[:max_sequences]]
     provenance = pd.DataFrame([(k, str(v)) for k, v in _provenance(result.get("info", {})).items()],
                               columns=["setting", "value"])
     body += ["<h2>Provenance</h2>", _table(provenance, sortable=False, table_id="provenance")]
