@@ -28,7 +28,7 @@ from .io import save_text
 __all__ = ["synthesize_dance", "click_track", "burst_track", "write_wav", "make_aist_corpus", "DEMO_MUSIC_IDS",
            "walking", "turning", "standing", "jumping", "short_clip", "all_motions", "MOTION_FPS",
            "synthetic_smplx_model", "smplx_pose_walk", "beat2_motion", "gesture_positions", "semantic_labels",
-           "make_beat2_corpus"]
+           "textgrid_text", "make_beat2_corpus"]
 
 #: Music ids of the demo corpus (one per tempo family, incl. House's 5-BPM steps).
 DEMO_MUSIC_IDS = ("mBR0", "mPO2", "mHO3", "mJB5")
@@ -450,8 +450,22 @@ def semantic_labels(seed: int, seconds: float) -> str:
     return "\n".join(lines) + "\n"
 
 
+def textgrid_text(words, seconds: float) -> str:
+    """A Praat TextGrid with one ``words`` tier of equally long intervals (BEAT2's ``textgrid/`` layout)."""
+    step = seconds / len(words)
+    lines = ['File type = "ooTextFile"', 'Object class = "TextGrid"', "", "xmin = 0", f"xmax = {seconds}",
+             "tiers? <exists>", "size = 1", "item []:", "    item [1]:", '        class = "IntervalTier"',
+             '        name = "words"', "        xmin = 0", f"        xmax = {seconds}",
+             f"        intervals: size = {len(words)}"]
+    for number, word in enumerate(words, 1):
+        lines += [f"        intervals [{number}]:", f"            xmin = {(number - 1) * step}",
+                  f"            xmax = {number * step}", f'            text = "{word}"']
+    return "\n".join(lines) + "\n"
+
+
 def make_beat2_corpus(root, clips, speech_wav, *, train_clip=("2_scott_0_9_9", 29, 100)) -> Path:
-    """Write a BEAT2 language folder: ``smplxflame_30/``, ``wave16k/``, ``sem/``, ``train_test_split.csv``.
+    """Write a BEAT2 language folder: ``smplxflame_30/``, ``wave16k/``, ``sem/``, ``textgrid/``,
+    ``train_test_split.csv``.
 
     Parameters
     ----------
@@ -466,15 +480,16 @@ def make_beat2_corpus(root, clips, speech_wav, *, train_clip=("2_scott_0_9_9", 2
     import shutil
 
     root = Path(root)
-    for folder in ("smplxflame_30", "wave16k", "sem"):
+    for folder in ("smplxflame_30", "wave16k", "sem", "textgrid"):
         (root / folder).mkdir(parents=True, exist_ok=True)
     rows = ["id,type"]
-    for name, seed, frames in clips:
+    for name, seed, frames in [*clips, train_clip]:
         np.savez(root / "smplxflame_30" / f"{name}.npz", **beat2_motion(seed, frames))
         shutil.copyfile(speech_wav, root / "wave16k" / f"{name}.wav")
         save_text(root / "sem" / f"{name}.txt", semantic_labels(seed, frames / 30))
+        save_text(root / "textgrid" / f"{name}.TextGrid", textgrid_text(["our", "hands", "move"], frames / 30))
         rows.append(f"{name},test")
-    name, seed, frames = train_clip
-    np.savez(root / "smplxflame_30" / f"{name}.npz", **beat2_motion(seed, frames))
-    save_text(root / "train_test_split.csv", "\n".join(rows + [f"{name},train"]) + "\n")
+    name = train_clip[0]
+    rows[-1] = f"{name},train"
+    save_text(root / "train_test_split.csv", "\n".join(rows) + "\n")
     return root

@@ -175,7 +175,7 @@ def sample_command(checkpoint, texts, audio, frames, window, overlap, blend, num
 
 @cli.group("eval")
 def eval_group() -> None:
-    """The paper's evaluations: music-to-dance on AIST++ (aist) and text-to-motion (t2m)."""
+    """The paper's evaluations: music-to-dance on AIST++ (aist), co-speech on BEAT2 (beat2), text-to-motion (t2m)."""
 
 
 @eval_group.command("aist")
@@ -227,6 +227,56 @@ def eval_aist_command(data_dir, checkpoint, ground_truth, out_dir, splits, music
     for name, value in report["metrics"].items():
         _echo(f"{name}: {value['mean']:.4f} +- {value['ci95']:.4f}")
     _echo(f"wrote {Path(out_dir) / 'eval_aist.json'}")
+
+
+@eval_group.command("beat2")
+@click.option("--data", "data_dir", required=True, type=click.Path(exists=True, file_okay=False), help="Converted BEAT2 folder (motionkit convert beat).")
+@click.option("--checkpoint", type=click.Path(exists=True, dir_okay=False), help="Control (speech) checkpoint.")
+@click.option("--ground-truth", is_flag=True, help="Score the clips' own features instead of a model (the real motion's values).")
+@click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False), help="Samples and eval_beat2.json go here.")
+@click.option("--audio", "audio_dir", type=click.Path(exists=True, file_okay=False), help="BEAT2 wave16k/ ({id}.wav speech), for BC.")
+@click.option("--semantic", "semantic_dir", type=click.Path(exists=True, file_okay=False), help="BEAT2 sem/ ({id}.txt labels), for SRGR.")
+@click.option("--mean-vel", "mean_velocity", type=click.Path(exists=True, dir_okay=False), help="mean_vel_smplxflame_30.npy (BC's speed scale).")
+@click.option("--split", "splits", multiple=True, default=("test",), show_default=True, help="Split list(s) to evaluate; repeat.")
+@click.option("--caption", help="One caption for every clip [default: each clip's first texts/ caption].")
+@click.option("--fix", "fixes", multiple=True, help="Remove a reference quirk (names: motionkit eval --help).")
+@click.option("--replications", default=1, show_default=True, type=int)
+@click.option("--seed", default=0, show_default=True, type=int)
+@click.option("--window", type=int, help="Frames per window [default: the config's max_frames].")
+@click.option("--overlap", type=int, help="Frames shared by consecutive windows [default: window // 2].")
+@click.option("--steps", type=int, help="DDIM steps [default: the config's].")
+@click.option("--guidance-text", type=float)
+@click.option("--guidance-audio", type=float)
+@click.option("--device", default="cpu", show_default=True)
+def eval_beat2_command(data_dir, checkpoint, ground_truth, out_dir, audio_dir, semantic_dir, mean_velocity, splits,
+                       caption, fixes, replications, seed, window, overlap, steps, guidance_text, guidance_audio, device):
+    """Full-length co-speech motions for every clip of the splits, scored with BC / L1div (/ SRGR) at 30 FPS."""
+    from . import __version__
+    from .eval_aist import checkpoint_sampler, ground_truth_sampler
+    from .eval_beat2 import run_eval_beat2
+
+    if bool(checkpoint) == bool(ground_truth):
+        raise click.ClickException("give exactly one of --checkpoint and --ground-truth")
+    provenance = {"mcm_version": __version__, "command": "mcm eval beat2"}
+    try:
+        if ground_truth:
+            sampler = ground_truth_sampler(data_dir)
+            provenance.update(checkpoint=None, model="ground truth (the clips' own features)")
+        else:
+            from .checkpoint import load_checkpoint
+
+            loaded = load_checkpoint(checkpoint, device=device)
+            sampler = checkpoint_sampler(loaded, window=window, overlap=overlap, steps=steps,
+                                         guidance_text=guidance_text, guidance_audio=guidance_audio, device=device)
+            provenance.update(checkpoint=str(checkpoint), stage=loaded.meta["stage"], config=loaded.config.to_dict())
+        report = run_eval_beat2(data_dir, out_dir, sampler, audio_dir=audio_dir, semantic_dir=semantic_dir,
+                                mean_velocity=mean_velocity, splits=splits, caption=caption,
+                                replications=replications, seed=seed, fixes=fixes, provenance=provenance)
+    except (ValueError, ImportError, FileNotFoundError) as error:
+        raise click.ClickException(str(error)) from None
+    for name, value in report["metrics"].items():
+        _echo(f"{name}: {value['mean']:.4f} +- {value['ci95']:.4f}")
+    _echo(f"wrote {Path(out_dir) / 'eval_beat2.json'}")
 
 
 @eval_group.command("t2m")
