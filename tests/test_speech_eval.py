@@ -129,6 +129,29 @@ def test_face_vertices_equal_linear_blend_skinning_of_the_jaw_pose(beat2, rng):
                                rtol=0, atol=1e-12)
 
 
+def test_only_the_vertices_the_jaw_or_expressions_move_are_computed(beat2, rng):
+    model = load_face_model(beat2 / "SMPLX_NEUTRAL_2020.npz")
+    still = np.arange(0, model.num_vertices, 3)  # a head on a third of the vertices: the rest never move
+    head = dataclasses.replace(model, expression_dirs=model.expression_dirs.copy(),
+                               jaw_posedirs=model.jaw_posedirs.copy(), jaw_weights=model.jaw_weights.copy(),
+                               other_weights=model.other_weights + model.jaw_weights * np.isin(
+                                   np.arange(model.num_vertices), still))
+    for array in (head.expression_dirs, head.jaw_posedirs, head.jaw_weights):
+        array[still] = 0.0
+    moving = head.moving_vertices
+    assert len(moving) == model.num_vertices - len(still)
+    jaw, betas = rng.normal(0, 0.3, (40, 3)), rng.normal(0, 1, 300)
+    pred = face_vertices(head, jaw, rng.normal(0, 1, (40, 100)), betas=betas)
+    gt = face_vertices(head, jaw[::-1], rng.normal(0, 1, (40, 100)), betas=betas)
+    np.testing.assert_array_equal(pred[:, still], gt[:, still])
+    from motionkit.metrics.face import FaceTotals, face_lvd, face_mse
+
+    totals = FaceTotals()
+    totals.add(pred[:, moving], gt[:, moving], coordinates=3 * model.num_vertices)
+    assert totals.mse() == pytest.approx(face_mse([pred], [gt]), rel=1e-12)
+    assert totals.lvd() == pytest.approx(face_lvd([pred], [gt]), rel=1e-12)
+
+
 def test_joint_predictions_are_resampled_20_to_30_fps(tmp_path):
     line = np.zeros((121, 22, 3))
     line[:, :, 0] = np.arange(121)[:, None] / 20.0  # x = t (s)

@@ -71,6 +71,17 @@ class FaceModel:
     def num_expressions(self) -> int:
         return self.expression_dirs.shape[2]
 
+    @property
+    def moving_vertices(self) -> np.ndarray:
+        """Indices of the vertices that the jaw or an expression can move (SMPL-X: the head).
+
+        Every other vertex is ``v_template + S . betas`` in every frame, so two
+        motions with the same betas agree there exactly.
+        """
+        moving = (np.any(self.expression_dirs != 0, axis=(1, 2)) | np.any(self.jaw_posedirs != 0, axis=(1, 2))
+                  | (self.jaw_weights != 0))
+        return np.flatnonzero(moving)
+
 
 def _raw_shapedirs(path: Path) -> np.ndarray:
     raw = _read_npz(path, ("shapedirs",)) if path.suffix == ".npz" else safe_load_pickle(path)
@@ -119,8 +130,9 @@ def _coefficients(values, count: int, name: str, frames=None) -> np.ndarray:
     return array
 
 
-def face_vertex_blocks(model: FaceModel, jaw_pose, expressions, *, betas=None, block: int = BLOCK_FRAMES):
-    """Yield the face-only vertices ``(n, V, 3)`` of consecutive blocks of frames (see the module docstring).
+def face_vertex_blocks(model: FaceModel, jaw_pose, expressions, *, betas=None, block: int = BLOCK_FRAMES,
+                       vertices=None):
+    """Yield the face-only vertices ``(n, V', 3)`` of consecutive blocks of frames (see the module docstring).
 
     Parameters
     ----------
@@ -134,26 +146,33 @@ def face_vertex_blocks(model: FaceModel, jaw_pose, expressions, *, betas=None, b
         Shape coefficients (missing ones are zero).
     block : int
         Frames per yielded block.
+    vertices : array_like of int, optional
+        Only these vertices (default all): see :attr:`FaceModel.moving_vertices`.
     """
     jaw_pose = np.asarray(jaw_pose, dtype=np.float64)
     if jaw_pose.ndim != 2 or jaw_pose.shape[1] != 3:
         raise ParameterError(f"jaw_pose must have shape (T, 3), got {jaw_pose.shape}")
     valid_finite(jaw_pose, "jaw_pose")
-    frames = len(jaw_pose)
-    expressions = _coefficients(expressions, model.num_expressions, "expressions", frames)
+    expressions = _coefficients(expressions, model.num_expressions, "expressions", len(jaw_pose))
     betas = _coefficients(np.zeros(0) if betas is None else betas, model.shape_dirs.shape[2], "betas")
-    base = model.v_template + model.shape_dirs[:, :, :len(betas)] @ betas
+    chosen = np.arange(model.num_vertices) if vertices is None else np.asarray(vertices, dtype=np.int64)
+    base = model.v_template[chosen] + model.shape_dirs[chosen, :, :len(betas)] @ betas
+    jaw_base = model.jaw_regressor @ (model.v_template + model.shape_dirs[:, :, :len(betas)] @ betas)
+    dirs = model.expression_dirs[:, :, :expressions.shape[1]]
+    jaw_dirs = np.einsum("v,vce->ce", model.jaw_regressor, dirs)  # how each expression moves the jaw joint
+    dirs = dirs[chosen].reshape(-1, dirs.shape[2])  # (V' 3, E): one matrix product per block
+    posedirs = model.jaw_posedirs[chosen].reshape(-1, 9)
+    weights = model.jaw_weights[chosen][:, None]
+    others = model.other_weights[chosen][:, None]
     rotations = quat_to_matrix(axis_angle_to_quat(jaw_pose))
-    posedirs = model.jaw_posedirs.reshape(-1, 9)
-    for start in range(0, frames, block):
+    for start in range(0, len(jaw_pose), block):
         part = slice(start, start + block)
-        shaped = base + np.einsum("vce,te->tvc", model.expression_dirs[:, :, :expressions.shape[1]],
-                                  expressions[part])
-        jaw = np.einsum("v,tvc->tc", model.jaw_regressor, shaped)[:, None, :]
+        shaped = base + (expressions[part] @ dirs.T).reshape(-1, len(chosen), 3)
+        jaw = (jaw_base + expressions[part] @ jaw_dirs.T)[:, None, :]
         corrective = (rotations[part] - np.eye(3)).reshape(-1, 9) @ posedirs.T
         posed = shaped + corrective.reshape(len(shaped), -1, 3)
-        rotated = np.einsum("tvb,tab->tva", posed - jaw, rotations[part]) + jaw
-        yield model.other_weights[:, None] * posed + model.jaw_weights[:, None] * rotated
+        rotated = np.matmul(posed - jaw, np.swapaxes(rotations[part], 1, 2)) + jaw
+        yield others * posed + weights * rotated
 
 
 def face_vertices(model: FaceModel, jaw_pose, expressions, *, betas=None) -> np.ndarray:

@@ -56,6 +56,8 @@ class ClipScorer:
             from ..body.face import load_face_model
 
             self.face = load_face_model(body_model)
+            # Vertices neither the jaw nor an expression moves are equal in both motions (same betas).
+            self.face_vertices = self.face.moving_vertices
         if "fgd" in self.metrics:
             from ..speech import load_fgd_encoder
 
@@ -168,11 +170,11 @@ class ClipScorer:
         for motion, name in ((prediction, "prediction"), (gt, "ground truth")):
             if motion.expressions is None:
                 raise ParameterError(f"{motion.source}: face metrics need the {name}'s 'expressions'")
-        clip_totals = FaceTotals()
-        blocks = zip(face_vertex_blocks(self.face, prediction.poses[:, 66:69], prediction.expressions, betas=betas),
-                     face_vertex_blocks(self.face, gt.poses[:, 66:69], gt.expressions, betas=betas))
+        clip_totals, chosen = FaceTotals(), self.face_vertices
+        blocks = zip(*(face_vertex_blocks(self.face, motion.poses[:, 66:69], motion.expressions, betas=betas,
+                                          vertices=chosen) for motion in (prediction, gt)))
         for index, (pred_block, gt_block) in enumerate(blocks):
-            clip_totals.add(pred_block, gt_block, continues=index > 0)
+            clip_totals.add(pred_block, gt_block, continues=index > 0, coordinates=3 * self.face.num_vertices)
         row["face_mse"] = clip_totals.mse()
         row["face_lvd"] = clip_totals.lvd(per_difference=self.options.lvd_per_difference)
         self.face_totals.merge(clip_totals)

@@ -41,8 +41,13 @@ class FaceTotals:
         self.coordinates = None
         self._last = None
 
-    def add(self, pred, gt, *, continues: bool = False) -> None:
-        """Add a block ``(n, C)`` (or ``(n, V, 3)``) of one clip; ``continues``: it follows the previous block."""
+    def add(self, pred, gt, *, continues: bool = False, coordinates: int | None = None) -> None:
+        """Add a block ``(n, C)`` (or ``(n, V, 3)``) of one clip; ``continues``: it follows the previous block.
+
+        ``coordinates``: the per-frame coordinates the block stands for when it
+        holds only some of them (default: its own ``C``); the others are taken
+        as equal in ``pred`` and ``gt`` (zero error, zero motion difference).
+        """
         pred, gt = real_array(pred, "pred"), real_array(gt, "gt")
         if pred.shape != gt.shape or pred.ndim < 2 or len(pred) == 0:
             raise ParameterError(f"pred and gt blocks must have the same shape (n >= 1, C), got {pred.shape} "
@@ -50,11 +55,14 @@ class FaceTotals:
         pred, gt = pred.reshape(len(pred), -1), gt.reshape(len(gt), -1)
         valid_finite(pred, "pred")
         valid_finite(gt, "gt")
-        if self.coordinates not in (None, pred.shape[1]):
-            raise ParameterError(f"every clip must have {self.coordinates} coordinates, got {pred.shape[1]}")
+        width = pred.shape[1] if coordinates is None else int(coordinates)
+        if width < pred.shape[1]:
+            raise ParameterError(f"coordinates ({width}) must be at least the block's {pred.shape[1]}")
+        if self.coordinates not in (None, width):
+            raise ParameterError(f"every clip must have {self.coordinates} coordinates, got {width}")
         if continues and self._last is None:
             raise ParameterError("continues=True needs a previous block of the same clip")
-        self.coordinates = pred.shape[1]
+        self.coordinates = width
         self.squared += float(np.sum(np.square(pred - gt)))
         if continues:
             pred, gt = np.concatenate([self._last[0], pred]), np.concatenate([self._last[1], gt])
