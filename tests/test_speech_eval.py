@@ -230,3 +230,19 @@ def test_cli_html_report_has_a_beat_plot_per_clip(beat2, tmp_path):
     text = out.read_text()
     assert text.count('<img class="beats"') == 3 and "co-speech evaluation report" in text
     assert 'id="beats-2_scott_0_2_2"' in text
+
+
+def test_worked_example_prints_the_numbers_of_the_docs(tmp_path, capsys):
+    import importlib.util
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    spec = importlib.util.spec_from_file_location("cospeech_example", root / "scripts" / "cospeech_example.py")
+    example = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(example)
+    example.main(tmp_path)
+    docs = (root / "docs" / "cospeech_metrics.md").read_text()
+    for line in capsys.readouterr().out.splitlines():
+        name, _, bc, _, l1div, _, onsets, _, _, beats = line.split()
+        assert f"| {bc} | {l1div} | {onsets} | {beats} |" in docs, line
+    assert (tmp_path / "on_beat_beats.png").stat().st_size > 10_000

@@ -34,7 +34,7 @@ def plot_speech_beats(detail: dict, *, title: str = "", fps: float = 30.0, width
     offset = detail["start"] / fps
     onsets = np.asarray(detail["onsets"], dtype=np.float64) + offset
     joints = list(detail["joints"])
-    figure = Figure(figsize=(width, 1.2 + 0.28 * len(joints)), dpi=100)
+    figure = Figure(figsize=(width, 1.5 + 0.28 * len(joints)), dpi=100)
     FigureCanvasAgg(figure)
     ax = figure.subplots()
     lines = ax.vlines(onsets, -0.6, len(joints) - 0.4, colors="#1f77b4", linestyles="dashed", lw=0.8,
@@ -57,8 +57,9 @@ def plot_speech_beats(detail: dict, *, title: str = "", fps: float = 30.0, width
     ax.set_xlabel("time in the clip (s); green: each onset to the joint's nearest motion beat")
     ax.legend(loc="lower right", bbox_to_anchor=(1.0, 1.0), fontsize=8, ncol=2, frameon=False, borderaxespad=0.2)
     head = f"{title} — " if title else ""
-    ax.set_title(f"{head}BC {detail['bc']:.4f} (speech onset → nearest motion beat, σ = 0.3 s, "
-                 f"{len(joints)} joints)", fontsize=10, loc="left", pad=6)
-    figure.subplots_adjust(left=0.14, right=0.99, top=1 - 0.4 / figure.get_figheight(),
+    figure.suptitle(f"{head}BC {detail['bc']:.4f} (speech onset → nearest motion beat, σ = 0.3 s, "
+                    f"{len(joints)} joints)", fontsize=10, x=0.01, y=1 - 0.08 / figure.get_figheight(), ha="left",
+                    va="top")
+    figure.subplots_adjust(left=0.14, right=0.99, top=1 - 0.7 / figure.get_figheight(),
                            bottom=0.55 / figure.get_figheight())
     return figure
