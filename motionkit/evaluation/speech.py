@@ -72,7 +72,7 @@ class _Sources:
                    (self.audio_dir is not None or beat2, "speech (--audio DIR or --gt BEAT2 folder)")],
             "l1div": [(positions, "--body-model for .npz predictions")],
             "srgr": [(positions, "--body-model for .npz predictions"), (self.gt_dir is not None, "--gt"),
-                     (self.gt_kind == "converted" or self.body_model is not None, "--body-model for the ground truth"),
+                     (self.gt_kind != "beat2" or self.body_model is not None, "--body-model for the ground truth"),
                      (self.semantic_dir is not None and self.semantic_dir.is_dir(),
                       "semantic labels (--semantic DIR or GT/sem/)")],
             "face": [(beat2, "a BEAT2 ground-truth folder (--gt with smplxflame_30/)"),
