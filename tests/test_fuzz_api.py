@@ -188,6 +188,22 @@ CASES = [
     Case("replication_statistics", TWO(arrays()), lambda a: metrics.replication_statistics(a)),
     Case("replicate", TWO(st.integers(-2, 5), st.one_of(st.floats(allow_nan=True), arrays())),
          lambda n, value: metrics.replicate(lambda rng: value, n=n)),
+    # co-speech (issue 24)
+    Case("speech_motion_beats", TWO(motion_arrays(joints=(2, 22, 25))), lambda x: metrics.speech_motion_beats(x),
+         lambda result, args: [_one_d_int(beats, args) for beats in result]),
+    Case("beat_consistency", TWO(arrays(), st.lists(arrays(), max_size=3)),
+         lambda onsets, beats: metrics.beat_consistency(onsets, beats), _is_float, undefined_nan=True),
+    Case("l1_diversity", TWO(st.lists(motion_arrays(), max_size=3)), lambda clips: metrics.l1_diversity(clips),
+         _is_float),
+    Case("srgr_rate", TWO(motion_arrays(), motion_arrays(), st.one_of(st.none(), arrays())),
+         lambda p, g, w: metrics.srgr_rate(p, g, semantic=w), _is_float),
+    Case("srgr", TWO(st.lists(motion_arrays(), max_size=2), st.lists(motion_arrays(), max_size=2)),
+         lambda p, g: metrics.srgr(p, g), _is_float),
+    Case("face_mse", TWO(st.lists(arrays(), max_size=2), st.lists(arrays(), max_size=2)),
+         lambda p, g: metrics.face_mse(p, g), _is_float),
+    Case("face_lvd", TWO(st.lists(arrays(), max_size=2), st.lists(arrays(), max_size=2)),
+         lambda p, g: metrics.face_lvd(p, g), _is_float),
+    Case("fgd", feature_pairs(), lambda a, b: metrics.fgd(a, b), _is_float),
 ]
 
 

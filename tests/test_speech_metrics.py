@@ -119,7 +119,10 @@ def test_bc_directions_and_empty_joints_closed_form():
     assert beat_consistency(onsets, beats, direction="motion_to_audio") == pytest.approx(motion_to_audio, rel=1e-12)
     assert beat_consistency(onsets, beats + [[]]) == pytest.approx(audio_to_motion / 2, rel=1e-12)
     assert beat_consistency(onsets, beats + [[]], empty="skip") == pytest.approx(audio_to_motion, rel=1e-12)
-    assert np.isnan(beat_consistency([], beats))  # the reference divides by zero here
+    with pytest.warns(RuntimeWarning, match="no speech onsets"):
+        assert np.isnan(beat_consistency([], beats))  # the reference divides by zero here
+    with pytest.warns(RuntimeWarning, match="no scored joint"):
+        assert np.isnan(beat_consistency(onsets, [[], []], empty="skip"))
     assert beat_consistency([], [[], []]) == 0.0  # ... but not when no joint has a beat
 
 

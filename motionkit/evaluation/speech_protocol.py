@@ -23,6 +23,7 @@ has one field per quirk that removes it, and :data:`SPEECH_FIXES` names them for
 from __future__ import annotations
 
 import dataclasses
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -156,6 +157,8 @@ def clip_bc(positions: np.ndarray, audio: np.ndarray, speed_scale, options: Spee
         positions, fps=SPEECH_FPS, speed_scale=speed_scale, joints=options.bc_joints, start=segment["start"],
         stop=segment["stop"], order=options.bc_order, threshold=options.bc_threshold,
         velocity=options.bc_velocity, fix_threshold_offset=options.bc_fix_threshold_offset)
-    bc = beat_consistency(onsets, beats, fps=SPEECH_FPS, sigma=options.bc_sigma, direction=options.bc_direction,
-                          empty=options.bc_empty)
+    with warnings.catch_warnings():  # an undefined BC (NaN) becomes a per-clip warning of the result
+        warnings.simplefilter("ignore", RuntimeWarning)
+        bc = beat_consistency(onsets, beats, fps=SPEECH_FPS, sigma=options.bc_sigma, direction=options.bc_direction,
+                              empty=options.bc_empty)
     return ClipBeats(onsets, beats, segment["start"], segment["scored"], bc)

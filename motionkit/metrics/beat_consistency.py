@@ -31,6 +31,7 @@ Quirks reproduced by default, each with the option that removes it
 
 from __future__ import annotations
 
+import warnings
 from typing import Literal
 
 import numpy as np
@@ -38,6 +39,7 @@ from scipy.signal import argrelextrema
 
 from ..exceptions import ParameterError
 from ..util import valid_choice, valid_finite, valid_fps, valid_int, valid_joints, valid_positive
+from .validation import clip_list, real_array
 
 __all__ = ["BC_UPPER_BODY", "motion_speed", "speech_motion_beats", "beat_consistency", "BC_SIGMA", "BC_ORDER",
            "BC_THRESHOLD"]
@@ -183,8 +185,9 @@ def beat_consistency(onsets, motion_beats, *, fps: float = 30.0, sigma: float = 
     Returns
     -------
     float
-        In [0, 1]; NaN when nothing can be scored (no onsets, or every joint
-        empty with ``empty="skip"``) -- the reference divides by zero there.
+        In [0, 1]; NaN with a RuntimeWarning when nothing can be scored (no
+        onsets, or every joint empty with ``empty="skip"``) -- the reference
+        divides by zero there.
 
     >>> beat_consistency([1.0], [[30], []])
     0.5
@@ -193,18 +196,26 @@ def beat_consistency(onsets, motion_beats, *, fps: float = 30.0, sigma: float = 
     valid_choice(empty, EMPTY_JOINTS, name="empty")
     fps = valid_fps(fps)
     sigma = valid_positive(sigma, name="sigma")
-    onset_times = np.asarray(onsets, dtype=np.float64).reshape(-1)
+    onset_times = real_array(onsets, "onsets").reshape(-1)
     valid_finite(onset_times, "onsets")
+    per_joint = [real_array(beats, f"motion_beats[{index}]").reshape(-1)
+                 for index, beats in enumerate(clip_list(motion_beats, "motion_beats"))]
     scores = []
-    for index, beats in enumerate(motion_beats):
-        beat_times = np.asarray(beats, dtype=np.float64).reshape(-1) / fps
-        valid_finite(beat_times, f"motion_beats[{index}]")
-        if beat_times.size == 0:
+    for index, beats in enumerate(per_joint):
+        valid_finite(beats, f"motion_beats[{index}]")
+        if beats.size == 0:
             if empty == "zero":
                 scores.append(0.0)
             continue
         if onset_times.size == 0:
-            return float("nan")
+            return _undefined("no speech onsets: the reference divides by zero")
+        beat_times = beats / fps
         queries, targets = (onset_times, beat_times) if direction == "audio_to_motion" else (beat_times, onset_times)
-        scores.append(_gaussian_hits(queries, targets, sigma))
-    return float(np.mean(scores)) if scores else float("nan")
+        with np.errstate(over="ignore", invalid="ignore"):  # distances of huge times: exp(-inf) = 0
+            scores.append(_gaussian_hits(queries, targets, sigma))
+    return float(np.mean(scores)) if scores else _undefined("no scored joint has a motion beat")
+
+
+def _undefined(why: str) -> float:
+    warnings.warn(f"beat consistency undefined ({why}); NaN", RuntimeWarning, stacklevel=3)
+    return float("nan")

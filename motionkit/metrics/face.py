@@ -20,7 +20,7 @@ import numpy as np
 
 from ..exceptions import ParameterError
 from ..util import valid_finite
-from .validation import real_array
+from .validation import clip_list, finite_result, real_array
 
 __all__ = ["face_mse", "face_lvd", "FaceTotals"]
 
@@ -63,10 +63,11 @@ class FaceTotals:
         if continues and self._last is None:
             raise ParameterError("continues=True needs a previous block of the same clip")
         self.coordinates = width
-        self.squared += float(np.sum(np.square(pred - gt)))
-        if continues:
-            pred, gt = np.concatenate([self._last[0], pred]), np.concatenate([self._last[1], gt])
-        self.motion += float(np.sum(np.abs(np.diff(pred, axis=0) - np.diff(gt, axis=0))))
+        with np.errstate(over="ignore", invalid="ignore"):  # overflow: caught by mse() / lvd()
+            self.squared += float(np.sum(np.square(pred - gt)))
+            if continues:
+                pred, gt = np.concatenate([self._last[0], pred]), np.concatenate([self._last[1], gt])
+            self.motion += float(np.sum(np.abs(np.diff(pred, axis=0) - np.diff(gt, axis=0))))
         self.differences += len(pred) - 1
         self.frames += len(pred) - (1 if continues else 0)
         self._last = (pred[-1:], gt[-1:])
@@ -85,20 +86,20 @@ class FaceTotals:
 
     def mse(self) -> float:
         """Mean squared vertex error over every coordinate of every frame."""
-        if not self.frames:
-            raise ParameterError("no frames were added")
-        return self.squared / (self.frames * self.coordinates)
+        if not self.frames or not self.coordinates:
+            raise ParameterError("no frames (or no coordinates) were added")
+        return float(finite_result(self.squared / (self.frames * self.coordinates), "face_mse (values too large)"))
 
     def lvd(self, *, per_difference: bool = False) -> float:
         """Summed ``|dp - dg|`` over ``T C`` (reference) or over the ``(T - 1) C`` differences."""
         count = self.differences if per_difference else self.frames
-        if not count:
-            raise ParameterError("LVD needs clips of at least 2 frames")
-        return self.motion / (count * self.coordinates)
+        if not count or not self.coordinates:
+            raise ParameterError("LVD needs clips of at least 2 frames (and at least one coordinate)")
+        return float(finite_result(self.motion / (count * self.coordinates), "face_lvd (values too large)"))
 
 
 def _totals(preds, gts) -> FaceTotals:
-    preds, gts = list(preds), list(gts)
+    preds, gts = clip_list(preds, "preds"), clip_list(gts, "gts")
     if not preds or len(preds) != len(gts):
         raise ParameterError(f"face metrics need matching pred and gt clips, got {len(preds)} and {len(gts)}")
     totals = FaceTotals()

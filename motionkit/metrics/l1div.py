@@ -21,7 +21,7 @@ import numpy as np
 
 from ..exceptions import ParameterError
 from ..util import valid_choice, valid_finite
-from .validation import real_array
+from .validation import clip_list, finite_result, real_array
 
 __all__ = ["l1_diversity", "L1DIV_CENTERS"]
 
@@ -57,15 +57,16 @@ def l1_diversity(clips, *, center: Literal["clip", "set"] = "clip") -> float:
     3.0
     """
     valid_choice(center, L1DIV_CENTERS, name="center")
-    arrays = [_frames(clip, index) for index, clip in enumerate(clips)]
+    arrays = [_frames(clip, index) for index, clip in enumerate(clip_list(clips, "clips"))]
     if not arrays:
         raise ParameterError("l1_diversity needs at least one clip")
     if len({array.shape[1] for array in arrays}) > 1:
         raise ParameterError(f"every clip must have the same coordinates, got {sorted({a.shape[1] for a in arrays})}")
     frames = sum(len(array) for array in arrays)
-    if center == "set":
-        mean = np.concatenate(arrays).mean(axis=0)
-        total = sum(float(np.sum(np.abs(array - mean))) for array in arrays)
-    else:
-        total = sum(float(np.sum(np.abs(array - array.mean(axis=0)))) for array in arrays)
-    return total / frames
+    with np.errstate(over="ignore", invalid="ignore"):
+        if center == "set":
+            mean = np.concatenate(arrays).mean(axis=0)
+            total = sum(float(np.sum(np.abs(array - mean))) for array in arrays)
+        else:
+            total = sum(float(np.sum(np.abs(array - array.mean(axis=0)))) for array in arrays)
+    return float(finite_result(total / frames, "l1_diversity (positions too large)"))

@@ -22,13 +22,14 @@ Quirks (defaults) and the options that remove them:
 
 from __future__ import annotations
 
+import warnings
 from typing import Literal
 
 import numpy as np
 
 from ..exceptions import ParameterError
 from ..util import valid_choice, valid_finite, valid_joints, valid_positive
-from .validation import real_array
+from .validation import clip_list, finite_result, real_array
 
 __all__ = ["srgr_rate", "srgr", "SRGR_SEMANTIC_SCALE", "SRGR_THRESHOLD"]
 
@@ -72,19 +73,25 @@ def srgr_rate(pred, gt, *, semantic=None, threshold: float = SRGR_THRESHOLD,
         raise ParameterError(f"pred and gt must have the same shape, got {pred.shape} and {gt.shape}")
     for name, value in (("pred", pred), ("gt", gt)):
         valid_finite(value, name)
-    difference = pred - gt
-    dist = np.linalg.norm(difference, axis=2) if distance == "l2" else np.sum(np.abs(difference), axis=2)
+    with np.errstate(over="ignore", invalid="ignore"):  # an overflowing distance is simply not < threshold
+        difference = pred - gt
+        dist = np.linalg.norm(difference, axis=2) if distance == "l2" else np.sum(np.abs(difference), axis=2)
     success = np.where(dist < threshold, 1.0, 0.0)
     if semantic is not None:
         weights = real_array(semantic, "semantic").reshape(-1)
         if weights.shape != (len(pred),):
             raise ParameterError(f"semantic must have one weight per frame ({len(pred)}), got {weights.shape}")
         valid_finite(weights, "semantic")
-        divisor = SRGR_SEMANTIC_SCALE if scale == "reference" else float(np.mean(weights))
-        if divisor <= 0:
-            return float("nan")
-        success *= (weights * (1 / divisor))[:, None]
-    return float(np.sum(success) / success.size)
+        with np.errstate(over="ignore", invalid="ignore"):
+            divisor = SRGR_SEMANTIC_SCALE if scale == "reference" else float(np.mean(weights))
+            if not divisor > 0:
+                warnings.warn("SRGR undefined: the clip's mean semantic weight is not > 0; NaN", RuntimeWarning,
+                              stacklevel=2)
+                return float("nan")
+            success *= (weights * (1 / divisor))[:, None]
+    if success.size == 0:
+        raise ParameterError(f"pred and gt hold no joint positions (shape {pred.shape})")
+    return float(finite_result(np.sum(success) / success.size, "srgr_rate (semantic weights too large)"))
 
 
 def srgr(preds, gts, *, semantics=None, **options) -> float:
@@ -97,11 +104,12 @@ def srgr(preds, gts, *, semantics=None, **options) -> float:
     **options
         ``threshold``, ``distance``, ``scale`` of :func:`srgr_rate`.
     """
-    preds, gts = list(preds), list(gts)
-    semantics = [None] * len(preds) if semantics is None else list(semantics)
+    preds, gts = clip_list(preds, "preds"), clip_list(gts, "gts")
+    semantics = [None] * len(preds) if semantics is None else clip_list(semantics, "semantics")
     if not preds or len(gts) != len(preds) or len(semantics) != len(preds):
         raise ParameterError(f"srgr needs as many gt clips and weights as clips, got {len(preds)} clips, "
                              f"{len(gts)} gt, {len(semantics)} weights")
     rates = [srgr_rate(pred, gt, semantic=weights, **options) for pred, gt, weights in zip(preds, gts, semantics)]
     frames = np.array([len(np.asarray(pred)) for pred in preds], dtype=np.float64)
-    return float(np.sum(np.asarray(rates) * frames) / np.sum(frames))
+    with np.errstate(over="ignore", invalid="ignore"):
+        return float(finite_result(np.sum(np.asarray(rates) * frames) / np.sum(frames), "srgr"))

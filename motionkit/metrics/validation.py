@@ -7,7 +7,7 @@ import numpy as np
 from ..exceptions import ParameterError
 from ..features.bounds import finite_result
 
-__all__ = ["real_array", "finite_result"]
+__all__ = ["real_array", "finite_result", "clip_list"]
 
 
 def real_array(value, name: str, *, allow_bool: bool = False) -> np.ndarray:
@@ -25,3 +25,13 @@ def real_array(value, name: str, *, allow_bool: bool = False) -> np.ndarray:
     if array.dtype.kind not in kinds:
         raise ParameterError(f"{name} must be an array of real numbers, got dtype {array.dtype}")
     return array.astype(np.float64)
+
+
+def clip_list(value, name: str) -> list:
+    """``value`` (a sequence of per-clip arrays) as a list, else :class:`motionkit.ParameterError`."""
+    if isinstance(value, (str, bytes)) or (isinstance(value, np.ndarray) and value.ndim == 0):
+        raise ParameterError(f"{name} must be a sequence of per-clip arrays, got {type(value).__name__}")
+    try:
+        return list(value)
+    except TypeError:
+        raise ParameterError(f"{name} must be a sequence of per-clip arrays, got {type(value).__name__}") from None
