@@ -189,6 +189,9 @@ def eval_command(metrics, pred, gt, music, fps, protocol, input_kind, gt_split, 
     if fmt == "html" and out is None:
         raise click.ClickException("--format html writes a file: give --out report.html")
     if task == "speech":
+        if music is not None or embeddings is not None:
+            raise click.UsageError("--task speech reads speech with --audio DIR; --music and --embeddings are for "
+                                   "dance and text-to-motion")
         result = _speech(metrics, pred, gt, speech, fps, gt_split, fgd_weights, mean_vel, body_model, semantic,
                          fixes, device, fmt)
         if fmt == "html":

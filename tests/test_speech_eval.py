@@ -220,6 +220,7 @@ def test_cli_json_csv_and_usage_errors(beat2):
     assert _invoke("eval", "--pred", beat2 / "pred", "--fgd-weights", "x.bin").exit_code == 2
     assert _invoke("eval", "--pred", beat2 / "pred", "--metric", "bc").exit_code == 2
     assert _invoke(*args, "--fix", "nothing").exit_code == 2
+    assert "--audio DIR" in _invoke(*args, "--music", beat2).output  # the dance option, by mistake
 
 
 def test_cli_html_report_has_a_beat_plot_per_clip(beat2, tmp_path):
