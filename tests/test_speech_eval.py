@@ -166,7 +166,9 @@ def test_joint_predictions_against_a_converted_folder(tmp_path):
     for folder in (converted / "new_joints", converted / "sem", pred, tmp_path / "audio"):
         folder.mkdir(parents=True)
     clips = ["a_1", "b_2"]
-    (converted / "test.txt").write_text("\n".join(clips) + "\n")
+    # As `convert beat` writes it: test.txt lists the training slices, full_test.txt the sequences scored.
+    (converted / "test.txt").write_text("".join(f"{clip}_slice0\n" for clip in clips))
+    (converted / "full_test.txt").write_text("\n".join(clips) + "\n")
     for index, clip in enumerate(clips):
         positions = gesture_positions(40 + index, 124, joints=22, fps=20.0)
         np.save(converted / "new_joints" / f"{clip}.npy", positions.astype(np.float32))
@@ -175,6 +177,7 @@ def test_joint_predictions_against_a_converted_folder(tmp_path):
         (tmp_path / "audio" / f"{clip}.wav").write_bytes(SPEECH_WAV.read_bytes())
     result = evaluate_speech(pred, gt_dir=converted, audio_dir=tmp_path / "audio", semantic_dir=converted / "sem")
     assert list(result["summary"]) == ["bc", "l1div", "srgr"]
+    assert [row["id"] for row in result["per_sequence"]] == clips
     assert result["summary"]["srgr"] == pytest.approx(0.33 / 0.165)  # every joint within 0.1 m, weight 0.33
     assert result["per_sequence"][0]["frames"] == 185 and result["per_sequence"][0]["joints"] == 22
     assert "20 -> 30 FPS" in result["info"]["resampling"] and "J = [22]" in result["info"]["l1div_note"]

@@ -31,7 +31,7 @@ import numpy as np
 
 from ..exceptions import ParameterError
 from ..features.resample import resample
-from ..folder_layout import HML_FPS, JOINTS_DIR
+from ..folder_layout import HML_FPS, JOINTS_DIR, full_list
 from ..io import InputFileError, load_npy, load_npz, read_regular_file
 from ..util import valid_finite
 from .speech_protocol import SPEECH_FPS
@@ -197,7 +197,12 @@ def _split_table(root: Path) -> dict:
 
 
 def split_clips(gt_dir, split: str = "test") -> list:
-    """Clip ids of ``split`` (``"test"``, ``"val"``, several joined by ``+``, or ``"all"``), in list order."""
+    """Clip ids of ``split`` (``"test"``, ``"val"``, several joined by ``+``, or ``"all"``), in list order.
+
+    A converted folder's whole sequences (``full_{split}.txt``; ``{split}.txt``
+    lists the training slices there), or ``{split}.txt`` where there is no
+    ``full_`` list, as ``mcm eval aist`` reads them.
+    """
     root = Path(gt_dir)
     names = split.split("+")
     if gt_layout(root) == "beat2":
@@ -206,7 +211,10 @@ def split_clips(gt_dir, split: str = "test") -> list:
     else:
         clips = []
         for name in names:
-            path = root / f"{name}.txt"
+            # The whole sequences: a converted folder's {name}.txt lists the training slices.
+            path = root / full_list(name)
+            if not path.is_file():
+                path = root / f"{name}.txt"
             if not path.is_file():
                 raise ParameterError(f"split list not found: {path}")
             clips += [line.strip() for line in _text(path).splitlines() if line.strip()]
