@@ -15,7 +15,14 @@ Reads trust nothing in the file (``docs/threat_model.md``):
   data is allocated; object, structured and other non-numeric dtypes are
   refused;
 - ``.npz`` archives are opened member by member with the same header checks
-  (a zip bomb is refused from its header, not after decompressing it).
+  (a zip bomb is refused from its header, not after decompressing it); a
+  short text member (AMASS's ``gender``) is read with :meth:`CheckedNpz.text`;
+- text (CSV, split lists, captions, JSON) is read with :func:`read_text_file`
+  / :func:`read_json_file`: a regular file of at most ``max_bytes`` bytes
+  (:data:`DEFAULT_MAX_TEXT_BYTES`), decoded as UTF-8 (a leading byte-order
+  mark dropped) with an error that names the file;
+- decoders that need a file name (ffmpeg, librosa, torch) get it only after
+  :func:`check_regular_file`.
 
 Limits
 ------
@@ -23,7 +30,9 @@ Limits
 ``max_frames`` to :data:`DEFAULT_MAX_FRAMES` (360 000 frames: 100 min at
 60 FPS).  Raise them per call with the keyword arguments, or for a whole run
 (the converters' worker processes included) with the environment variables
-``MOTIONKIT_MAX_INPUT_BYTES`` and ``MOTIONKIT_MAX_FRAMES``.
+``MOTIONKIT_MAX_INPUT_BYTES`` and ``MOTIONKIT_MAX_FRAMES``; text files have their
+own, smaller limit (``MOTIONKIT_MAX_TEXT_BYTES``, default 64 MiB: a text file is
+decoded and split in memory, several times its size).
 """
 
 from __future__ import annotations
@@ -55,8 +64,13 @@ __all__ = [
     "check_frames",
     "max_input_bytes",
     "max_input_frames",
+    "max_text_bytes",
+    "DEFAULT_MAX_TEXT_BYTES",
     "open_regular_file",
+    "check_regular_file",
     "read_regular_file",
+    "read_text_file",
+    "read_json_file",
     "read_npy_header",
     "load_npy",
     "load_npz",
@@ -70,7 +84,13 @@ DEFAULT_MAX_INPUT_BYTES = 1 << 30
 #: Largest number of frames (rows of an array's first axis) accepted by default;
 #: env ``MOTIONKIT_MAX_FRAMES``.
 DEFAULT_MAX_FRAMES = 360_000
+#: Largest text file (CSV, split list, caption, JSON) read by default (bytes);
+#: env ``MOTIONKIT_MAX_TEXT_BYTES``.  HumanML3D's index.csv is 2 MB, a manifest
+#: of 30 000 clips about 5 MB.
+DEFAULT_MAX_TEXT_BYTES = 64 << 20
 _NUMERIC_KINDS = "biufc"
+_BYTES_ENV = "MOTIONKIT_MAX_INPUT_BYTES"
+_TEXT_ENV = "MOTIONKIT_MAX_TEXT_BYTES"
 
 
 class InputFileError(ParameterError):
@@ -122,6 +142,11 @@ def max_input_frames(value=None) -> int:
     return _limit(value, "MOTIONKIT_MAX_FRAMES", DEFAULT_MAX_FRAMES, "max_frames")
 
 
+def max_text_bytes(value=None) -> int:
+    """The text-file limit in force: ``value``, else ``$MOTIONKIT_MAX_TEXT_BYTES``, else the default."""
+    return _limit(value, _TEXT_ENV, DEFAULT_MAX_TEXT_BYTES, "max_bytes")
+
+
 def check_frames(num_frames: int, source, max_frames=None) -> None:
     """Raise :class:`InputFileError` if ``num_frames`` exceeds the frame limit."""
     limit = max_input_frames(max_frames)
@@ -157,7 +182,7 @@ def check_numeric_dtype(dtype, source) -> np.dtype:
 # --------------------------------------------------------------------------- regular files
 
 
-def open_regular_file(path, max_bytes=None):
+def open_regular_file(path, max_bytes=None, *, _env: str = _BYTES_ENV):
     """Open ``path`` for binary reading if it is a regular file of at most ``max_bytes`` bytes.
 
     Symbolic links are followed (datasets are often linked in), but what they
@@ -176,7 +201,7 @@ def open_regular_file(path, max_bytes=None):
     InputFileError
         It is not a regular file or is larger than the limit.
     """
-    limit = max_input_bytes(max_bytes)
+    limit = max_input_bytes(max_bytes) if _env == _BYTES_ENV else max_text_bytes(max_bytes)
     flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0) | getattr(os, "O_BINARY", 0)
     fd = os.open(path, flags)
     try:
@@ -186,12 +211,22 @@ def open_regular_file(path, max_bytes=None):
         if info.st_size > limit:
             raise InputFileError(
                 f"{path}: {info.st_size} bytes, more than the limit of {limit} "
-                "(raise it with max_bytes= or MOTIONKIT_MAX_INPUT_BYTES)"
+                f"(raise it with max_bytes= or {_env})"
             )
         return os.fdopen(fd, "rb")
     except BaseException:
         os.close(fd)
         raise
+
+
+def check_regular_file(path, max_bytes=None) -> int:
+    """Size in bytes of ``path`` if :func:`open_regular_file` accepts it (else its error).
+
+    For decoders that open the file themselves by name (ffmpeg, librosa):
+    they would block on a FIFO or read ``/dev/zero`` forever.
+    """
+    with open_regular_file(path, max_bytes) as handle:
+        return os.fstat(handle.fileno()).st_size
 
 
 def _file_kind(mode: int) -> str:
@@ -207,14 +242,55 @@ def _file_kind(mode: int) -> str:
     return "not a plain file"
 
 
-def read_regular_file(path, max_bytes=None) -> bytes:
+def read_regular_file(path, max_bytes=None, *, _env: str = _BYTES_ENV) -> bytes:
     """All bytes of a regular file of at most ``max_bytes`` bytes (see :func:`open_regular_file`)."""
-    limit = max_input_bytes(max_bytes)
-    with open_regular_file(path, limit) as handle:
+    limit = max_input_bytes(max_bytes) if _env == _BYTES_ENV else max_text_bytes(max_bytes)
+    with open_regular_file(path, limit, _env=_env) as handle:
         data = handle.read(limit + 1)
     if len(data) > limit:  # it grew after the size check
         raise InputFileError(f"{path}: more than the limit of {limit} bytes")
     return data
+
+
+def read_text_file(path, *, max_bytes=None) -> str:
+    """The UTF-8 text of a regular file of at most ``max_bytes`` bytes (default 64 MiB).
+
+    A leading UTF-8 byte-order mark (what spreadsheet programs put in front of
+    a CSV) is dropped; line endings are kept as stored.
+
+    Raises
+    ------
+    OSError
+        The file cannot be opened (missing, permission denied).
+    InputFileError
+        Not a regular file, larger than the limit (``MOTIONKIT_MAX_TEXT_BYTES``),
+        or not UTF-8 (the message gives the offset of the first bad byte).
+    """
+    data = read_regular_file(path, max_bytes, _env=_TEXT_ENV)
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as error:
+        raise InputFileError(f"{path}: not UTF-8 text (byte {error.start}: {error.reason})") from None
+
+
+def read_json_file(path, *, max_bytes=None):
+    """The JSON value of a UTF-8 text file (:func:`read_text_file`'s checks and limit).
+
+    Raises
+    ------
+    OSError
+        The file cannot be opened.
+    InputFileError
+        As :func:`read_text_file`, or not valid JSON, or nested too deeply
+        for the parser.
+    """
+    text = read_text_file(path, max_bytes=max_bytes)
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as error:
+        raise InputFileError(f"{path}: not valid JSON ({error})") from None
+    except RecursionError:
+        raise InputFileError(f"{path}: JSON nested too deeply to read") from None
 
 
 # --------------------------------------------------------------------------- .npy
@@ -244,12 +320,14 @@ class NpyHeader:
 
 
 def _parse_npy_header(
-    handle, source, *, data_bytes=None, max_bytes=None, max_frames=None, allow_object=False
+    handle, source, *, data_bytes=None, max_bytes=None, max_frames=None, allow_object=False, text_bytes=0
 ) -> NpyHeader:
     """Header of the ``.npy`` stream ``handle`` (positioned at its start), checked.
 
     ``allow_object`` lets a plain object dtype through unchecked (its payload
-    is a pickle that the caller reads with the restricted unpickler).
+    is a pickle that the caller reads with the restricted unpickler);
+    ``text_bytes > 0`` lets a plain string dtype (``U`` / ``S``) of at most
+    that many bytes through (reading one needs no pickle).
     """
     from numpy.lib import format as npy_format
 
@@ -267,9 +345,14 @@ def _parse_npy_header(
     offset = (handle.tell() - start) if handle.seekable() else None
     if allow_object and dtype == np.dtype(object):
         return NpyHeader(tuple(shape), dtype, bool(fortran_order), offset or 0, 0)
-    check_numeric_dtype(dtype, source)
     nbytes = math.prod(shape) * dtype.itemsize
-    limit = max_input_bytes(max_bytes)
+    if text_bytes and dtype.kind in "US" and dtype.fields is None and dtype.subdtype is None:
+        if nbytes > text_bytes:
+            raise InputFileError(f"{source}: a text member of {nbytes} bytes, more than the {text_bytes} expected")
+        limit = text_bytes
+    else:
+        check_numeric_dtype(dtype, source)
+        limit = max_input_bytes(max_bytes)
     if nbytes > limit:
         raise InputFileError(
             f"{source}: header claims shape {shape} ({nbytes} bytes), more than the limit of {limit} "
@@ -408,10 +491,12 @@ class CheckedNpz:
             raise InputFileError(f"{source}: unreadable member ({error})") from None
 
     def __getitem__(self, key: str) -> np.ndarray:
+        return self._read(key, self.header(key))
+
+    def _read(self, key: str, header: NpyHeader) -> np.ndarray:
         from numpy.lib import format as npy_format
 
         info, source = self._member(key)
-        header = self.header(key)
         try:
             with self._zip.open(info) as member:
                 array = npy_format.read_array(member, allow_pickle=False)
@@ -419,6 +504,29 @@ class CheckedNpz:
             raise InputFileError(f"{source}: unreadable member ({error})") from None
         self._budget -= header.nbytes
         return array
+
+    def text(self, key: str, *, max_bytes: int = 1024):
+        """The one string of a short text member (a ``str`` or ``bytes`` array of size 1).
+
+        AMASS stores ``gender`` so (``'female'`` as ``<U6``, or ``b'female'``
+        as ``|S6`` in older files).  Only plain string dtypes of at most
+        ``max_bytes`` bytes are read; anything else is an :class:`InputFileError`.
+
+        Returns
+        -------
+        str or bytes
+            As stored.
+        """
+        info, source = self._member(key)
+        try:
+            with self._zip.open(info) as member:
+                header = _parse_npy_header(member, source, data_bytes=info.file_size, text_bytes=max_bytes)
+        except (zipfile.BadZipFile, EOFError, OSError, NotImplementedError) as error:
+            raise InputFileError(f"{source}: unreadable member ({error})") from None
+        if header.dtype.kind not in "US" or math.prod(header.shape) != 1:
+            raise InputFileError(
+                f"{source}: expected one string, got dtype {header.dtype.str!r} of shape {header.shape}")
+        return self._read(key, header).reshape(()).item()
 
     def pickled_payload(self, key: str) -> bytes:
         """The raw bytes after the header of an object member (to unpickle with a restricted unpickler)."""

@@ -203,3 +203,42 @@ def test_unwritable_outputs_are_one_line_errors_naming_the_file(tmp_path):
     assert result.exit_code == 1
     assert result.output.strip().splitlines()[-1] == (
         "Error: cannot write /proc/motionkit-test.bvh: No such file or directory")
+
+
+def test_text_files_are_bounded_utf8_from_regular_files(tmp_path, monkeypatch):
+    from motionkit.io import read_json_file, read_text_file
+
+    csv = tmp_path / "index.csv"
+    csv.write_bytes(b"\xef\xbb\xbfsource_path,new_name\r\n")  # a spreadsheet's UTF-8 BOM is dropped
+    assert read_text_file(csv) == "source_path,new_name\r\n"
+    (tmp_path / "latin1.txt").write_bytes("caf\xe9".encode("latin-1"))
+    with pytest.raises(InputFileError, match=r"latin1\.txt: not UTF-8 text \(byte 3: unexpected end of data"):
+        read_text_file(tmp_path / "latin1.txt")
+    monkeypatch.setenv("MOTIONKIT_MAX_TEXT_BYTES", "10")
+    with pytest.raises(InputFileError, match=r"index\.csv: 25 bytes, more than the limit of 10 .*MOTIONKIT_MAX_TEXT_BYTES"):
+        read_text_file(csv)
+    assert read_text_file(csv, max_bytes=100).startswith("source")
+    monkeypatch.delenv("MOTIONKIT_MAX_TEXT_BYTES")
+    fifo = tmp_path / "fifo.json"
+    os.mkfifo(fifo)
+    with pytest.raises(InputFileError, match=r"fifo\.json: not a regular file \(a FIFO\)"):
+        read_json_file(fifo)
+    (tmp_path / "deep.json").write_text("[" * 200_000)
+    with pytest.raises(InputFileError, match=r"deep\.json: JSON nested too deeply"):
+        read_json_file(tmp_path / "deep.json")
+    (tmp_path / "bad.json").write_text("{'fps': 20}")
+    with pytest.raises(InputFileError, match=r"bad\.json: not valid JSON"):
+        read_json_file(tmp_path / "bad.json")
+
+
+def test_npz_text_members_are_short_strings_only(tmp_path):
+    np.savez(tmp_path / "a.npz", gender=np.array("female"), old=np.array(b"male"), poses=np.zeros((2, 3)),
+             long=np.array("x" * 5000))
+    with load_npz(tmp_path / "a.npz") as archive:
+        assert archive.text("gender") == "female" and archive.text("old") == b"male"
+        with pytest.raises(InputFileError, match=r"a\.npz\[poses\]: expected one string, got dtype '<f8'"):
+            archive.text("poses")
+        with pytest.raises(InputFileError, match=r"a\.npz\[long\]: a text member of 20000 bytes, more than the 1024"):
+            archive.text("long")
+        with pytest.raises(InputFileError, match=r"a\.npz\[gender\]: holds dtype '<U6'"):
+            archive["gender"]  # numeric reads still refuse strings
