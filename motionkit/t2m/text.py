@@ -14,7 +14,6 @@ contains ``sos``, ``eos`` and ``unk``.
 from __future__ import annotations
 
 import os
-import pickle
 from collections.abc import Mapping, Sequence
 
 import numpy as np
@@ -126,24 +125,64 @@ def encode_captions(token_lists: Sequence[Sequence[str]], word_vectors: Mapping,
     return np.stack(words), np.stack(pos), np.asarray(lengths, dtype=np.int64)
 
 
+def _checked_vocabulary(words, word_to_index, num_vectors: int, names: tuple) -> None:
+    """The reference's files hold a list of str and a dict str -> row; anything else is refused."""
+    if not isinstance(words, list) or not all(isinstance(word, str) for word in words):
+        raise ParameterError(f"{names[0]}: expected a list of words (str), got {type(words).__name__}")
+    if not isinstance(word_to_index, dict):
+        raise ParameterError(f"{names[1]}: expected a dict word -> row, got {type(word_to_index).__name__}")
+    for word, index in word_to_index.items():
+        integer = isinstance(index, (int, np.integer)) and not isinstance(index, (bool, np.bool_))
+        if not isinstance(word, str) or not integer or not 0 <= int(index) < num_vectors:
+            raise ParameterError(
+                f"{names[1]}: entry {word!r}: {index!r} is not a row of the {num_vectors} vectors "
+                "(expected a dict str -> int)"
+            )
+    missing = [word for word in words if word not in word_to_index]
+    if missing:
+        raise ParameterError(f"{names[1]} has no row for {len(missing)} words of {names[0]} (first {missing[0]!r})")
+
+
+def _read_glove_file(path: str, read):
+    from ..io import InputFileError
+
+    try:
+        return read(path)
+    except InputFileError:
+        raise
+    except Exception as error:  # missing file, not a pickle / .npy, refused global: one line
+        raise ParameterError(f"could not read the GloVe file {path}: {error}") from None
+
+
 def load_word_vectors(folder, *, prefix: str = "our_vab") -> dict:
     """Read the reference's GloVe subset (``<prefix>_data.npy``, ``_words.pkl``, ``_idx.pkl``).
 
-    The two ``.pkl`` files are Python pickles: only load files from the
-    official evaluator download, since unpickling can run code.
+    The two ``.pkl`` files are read with motionkit's restricted unpickler
+    (:func:`motionkit.body.safe_load_pickle`: no code runs, whatever the
+    file holds) and must be what the official download holds: a list of
+    ``str`` and a dict ``str -> int`` (a row of the ``(N, 300)`` vectors).
 
     Returns
     -------
     dict[str, np.ndarray]
         Word -> 300-d vector.
+
+    Raises
+    ------
+    motionkit.ParameterError
+        A file is missing, not a regular file, over the size limits, not a
+        plain pickle / numeric ``.npy``, or holds anything else (the message
+        names the file).
     """
+    from ..body.safe_pickle import safe_load_pickle
+    from ..io import load_npy
+
     folder = os.fspath(folder)
-    try:
-        vectors = np.load(os.path.join(folder, f"{prefix}_data.npy"), allow_pickle=False)
-        with open(os.path.join(folder, f"{prefix}_words.pkl"), "rb") as handle:
-            words = pickle.load(handle)
-        with open(os.path.join(folder, f"{prefix}_idx.pkl"), "rb") as handle:
-            word_to_index = pickle.load(handle)
-    except (OSError, pickle.UnpicklingError, ValueError) as error:
-        raise ParameterError(f"could not read the GloVe files {prefix}_* in {folder!r}: {error}") from None
-    return {word: vectors[word_to_index[word]] for word in words}
+    paths = [os.path.join(folder, f"{prefix}_{suffix}") for suffix in ("data.npy", "words.pkl", "idx.pkl")]
+    vectors = _read_glove_file(paths[0], load_npy)
+    if vectors.ndim != 2 or not np.all(np.isfinite(vectors)):
+        raise ParameterError(f"{paths[0]}: expected finite word vectors (N, 300), got shape {vectors.shape}")
+    words = _read_glove_file(paths[1], safe_load_pickle)
+    word_to_index = _read_glove_file(paths[2], safe_load_pickle)
+    _checked_vocabulary(words, word_to_index, len(vectors), (paths[1], paths[2]))
+    return {word: vectors[int(word_to_index[word])] for word in words}
