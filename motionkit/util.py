@@ -196,11 +196,18 @@ def valid_numeric(array, *, name: str) -> np.ndarray:
 
 
 def sha256_file(path) -> str:
-    """Hex SHA-256 of a file's bytes, read in 1 MiB blocks."""
+    """Hex SHA-256 of a regular file's bytes, read in 1 MiB blocks.
+
+    Opened with :func:`motionkit.io.open_regular_file` (no size limit: the hash
+    streams), so a FIFO or ``/dev/zero`` is refused instead of hanging the scan.
+    """
     import hashlib
+    import sys
+
+    from .io import open_regular_file
 
     digest = hashlib.sha256()
-    with open(path, "rb") as handle:
+    with open_regular_file(path, sys.maxsize) as handle:
         for block in iter(lambda: handle.read(1 << 20), b""):
             digest.update(block)
     return digest.hexdigest()

@@ -193,7 +193,7 @@ def test_bad_inputs_are_named_and_the_rest_converts(build_dir, tmp_path):
     assert result.exit_code == 1
     with open(out / "errors.csv", newline="") as handle:
         errors = {row["id"]: row["error"] for row in csv.DictReader(handle)}
-    assert "not a readable .npz" in errors["000004"] and EYES in errors["000004"]
+    assert "not a valid .npz archive" in errors["000004"] and EYES in errors["000004"]
     assert "no SMPL-H body model for gender 'male'" in errors["000000"]
     assert "source ./pose_data/CMU/99/missing_poses.npy not found" in errors["000011"]
     assert "crops frames 10:400 but the source has 24 frames" in errors["000012"]

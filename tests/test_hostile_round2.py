@@ -30,7 +30,7 @@ def _no_hang():
         raise TimeoutError("reader blocked")
 
     previous = signal.signal(signal.SIGALRM, fail)
-    signal.alarm(60)
+    signal.alarm(240)  # above the subprocess cases' own timeouts
     yield
     signal.alarm(0)
     signal.signal(signal.SIGALRM, previous)
@@ -98,3 +98,99 @@ def test_glove_special_files_are_refused_by_kind(tmp_path):
     (folder / "our_vab_data.npy").symlink_to("/dev/zero")
     with pytest.raises(ParameterError, match=r"our_vab_data\.npy: not a regular file \(a character device\)"):
         load_word_vectors(folder)
+
+
+# --------------------------------------------------------------------------- 2, 3, 11: convert humanml3d
+
+BOMB_FRAMES = 400_000  # more than DEFAULT_MAX_FRAMES (360 000); 250 MB of float32 poses in 250 kB
+
+
+def amass_zip_bomb(path, frames=BOMB_FRAMES):
+    """An AMASS-layout .npz whose poses / trans inflate to ``frames`` rows of zeros (kilobytes on disk)."""
+    from numpy.lib import format as npy_format
+
+    with zipfile.ZipFile(path, "w", compression=zipfile.ZIP_DEFLATED) as archive:
+        for name, width in (("poses", 156), ("trans", 3)):
+            with archive.open(f"{name}.npy", "w", force_zip64=True) as member:
+                npy_format.write_array_header_1_0(member, {"descr": "<f4", "fortran_order": False,
+                                                           "shape": (frames, width)})
+                block = bytes(width * 4 * 10_000)
+                for _ in range(frames // 10_000):
+                    member.write(block)
+        for name, value in (("betas", np.zeros(16)), ("gender", np.array("male")),
+                            ("mocap_framerate", np.array(120.0))):
+            with archive.open(f"{name}.npy", "w") as member:
+                np.lib.format.write_array(member, value)
+    return path
+
+
+@pytest.fixture(scope="module")
+def bomb(tmp_path_factory):
+    return amass_zip_bomb(tmp_path_factory.mktemp("bomb") / "bomb_poses.npz")
+
+
+def _humanml3d_args(inputs, out, index):
+    return ["motionkit", "convert", "humanml3d", out, "--amass", inputs / "amass", "--index", index,
+            "--texts", inputs / "texts", "--body-models", inputs / "body_models", "--no-mirror", "-j", "1", "-q"]
+
+
+def test_convert_humanml3d_hostile_index_sources_and_captions(test_data_dir, tmp_path, bomb):
+    import csv
+    import shutil
+
+    from cli_cases import one_line_error, run_cases
+
+    inputs = tmp_path / "inputs"
+    shutil.copytree(test_data_dir / "humanml3d_build" / "inputs", inputs)
+    subject = inputs / "amass" / "CMU" / "01"
+    os.mkfifo(subject / "fifo_poses.npz")
+    (subject / "zero_poses.npz").symlink_to("/dev/zero")
+    (subject / "folder_poses.npz").mkdir()
+    (subject / "random_poses.npz").write_bytes(np.random.default_rng(0).bytes(5000))
+    shutil.copy(bomb, subject / "bomb_poses.npz")
+    rows = [line for line in (inputs / "index.csv").read_text().splitlines() if "humanact12" not in line]
+    for kind in ("fifo", "zero", "folder", "random", "bomb"):
+        rows.append(f"./pose_data/CMU/01/{kind}_poses.npy,0,20,h_{kind}.npy")
+        (inputs / "texts" / f"h_{kind}.txt").write_text("a person waits#a/DET person/NOUN wait/VERB#0.0#0.0\n")
+    index = inputs / "index.csv"
+    index.write_bytes(b"\xef\xbb\xbf" + "\n".join(rows).encode() + b"\n")  # a spreadsheet's BOM (#11)
+    captions = tmp_path / "elsewhere.txt"
+    shutil.move(inputs / "texts" / "000005.txt", captions)
+    (inputs / "texts" / "000005.txt").symlink_to(captions)  # a linked caption file is read (#11)
+    (tmp_path / "zero.csv").symlink_to("/dev/zero")
+    os.mkfifo(tmp_path / "fifo.csv")
+    out = tmp_path / "out"
+
+    zero, fifo, run = run_cases([_humanml3d_args(inputs, tmp_path / "o1", tmp_path / "zero.csv"),
+                                 _humanml3d_args(inputs, tmp_path / "o2", tmp_path / "fifo.csv"),
+                                 _humanml3d_args(inputs, out, index)], timeout=120)
+
+    assert one_line_error(zero).endswith("zero.csv: not a regular file (a character device); refused")  # 2
+    assert one_line_error(fifo).endswith("fifo.csv: not a regular file (a FIFO); refused")  # 2
+    assert run["status"] == 1 and "Traceback" not in run["stderr"], run["stderr"]
+    with open(out / "errors.csv", newline="") as handle:
+        errors = {row["id"]: row["error"] for row in csv.DictReader(handle)}
+    assert errors.keys() == {"h_fifo", "h_zero", "h_folder", "h_random", "h_bomb"}
+    assert errors["h_fifo"].endswith("fifo_poses.npz: not a regular file (a FIFO); refused")  # 11
+    assert errors["h_zero"].endswith("zero_poses.npz: not a regular file (a character device); refused")
+    assert errors["h_folder"].endswith("folder_poses.npz: not a regular file (a folder); refused")
+    assert errors["h_random"] == "CMU/01/random_poses.npz: not a valid .npz archive (File is not a zip file)"
+    assert errors["h_bomb"].startswith(f"CMU/01/bomb_poses.npz[poses]: claims {BOMB_FRAMES} frames, more than")  # 3
+    assert (out / "new_joint_vecs" / "000005.npy").is_file()  # its caption file is a link
+    assert run["peak_mb"] < 1000, run["peak_mb"]  # the bomb's 250 MB of poses were never inflated
+
+
+def test_index_csv_names_that_cannot_be_file_names_are_refused(tmp_path):
+    from motionkit import MotionkitError
+    from motionkit.convert.humanml3d import read_index_csv
+
+    index = tmp_path / "index.csv"
+    index.write_text("source_path,start_frame,end_frame,new_name\nx.npy,0,1," + "a" * 300 + ".npy\n")
+    with pytest.raises(MotionkitError, match=r"line 2: new_name of 300 characters is too long \(at most 200 bytes"):
+        read_index_csv(index)
+    index.write_text("source_path,start_frame,end_frame,new_name\nx.npy,0,1,\"" + "a" * 200_000 + "\"\n")
+    with pytest.raises(MotionkitError, match=r"line \d+: not a readable CSV row \(field larger than field limit"):
+        read_index_csv(index)
+    index.write_bytes(b"source_path,start_frame,end_frame,new_name\nx.npy,0,1,caf\xe9\n")
+    with pytest.raises(MotionkitError, match=r"index\.csv: not UTF-8 text \(byte 56: invalid continuation"):
+        read_index_csv(index)

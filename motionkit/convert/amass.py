@@ -13,12 +13,12 @@ Reference (EricGuo5513/HumanML3D ``amass_to_pose``; data_formats.md §4.1):
 Reading accepts what real AMASS files hold: ``mocap_framerate`` or
 ``mocap_frame_rate``, ``trans`` or ``transl``, the gender as ``str`` or
 ``bytes`` (0-d arrays), frame rates such as 120.00004, extra members (DMPLs,
-markers) ignored, object arrays refused.
+markers) ignored; it goes through :func:`motionkit.io.load_npz`, so object
+arrays, zip bombs and over-long members are refused from their headers.
 """
 
 from __future__ import annotations
 
-import io
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
@@ -27,6 +27,7 @@ import numpy as np
 
 from ..body import load_body_model, smplh_joints
 from ..exceptions import MotionkitError
+from ..io import load_npz
 from .dataset import InputError
 
 __all__ = ["AmassMotion", "read_amass", "model_gender", "SmplhModels", "amass_joints", "Z_UP_TO_Y_UP",
@@ -66,14 +67,17 @@ class AmassMotion:
     fps: float
 
 
-def _member(archive, keys, name: str, path: str):
+def _member_key(archive, keys, name: str, path: str) -> str:
     for key in keys:
         if key in archive.files:
-            try:
-                return archive[key]
-            except ValueError:
-                raise InputError(f"{path}: member {key!r} is a pickled object array (refused)") from None
+            return key
     raise InputError(f"{path}: no {name} member (looked for {', '.join(keys)})")
+
+
+def _member(archive, keys, name: str, path: str) -> np.ndarray:
+    # CheckedNpz: header checked (numeric dtype, frames and bytes within the limits) before
+    # the member is decompressed, so a zip bomb costs its header only.
+    return archive[_member_key(archive, keys, name, path)]
 
 
 def _float_array(value, name: str, path: str) -> np.ndarray:
@@ -83,39 +87,37 @@ def _float_array(value, name: str, path: str) -> np.ndarray:
     return value
 
 
-def _as_gender(value, path: str):
-    value = np.asarray(value)
-    if value.dtype.kind not in "US" or value.size != 1:
-        raise InputError(f"{path}: gender must be a string, got dtype {value.dtype} shape {value.shape}")
-    return value.item()
-
-
 def read_amass(raw, *, path: str = "<bytes>") -> AmassMotion:
-    """Read an AMASS SMPL-H ``.npz`` (bytes or a path) with ``allow_pickle=False``.
+    """Read an AMASS SMPL-H ``.npz`` (bytes or a path) through :func:`motionkit.io.load_npz`.
+
+    Every member's header is checked before its data is decompressed (numeric
+    dtypes, at most ``MOTIONKIT_MAX_FRAMES`` frames and ``MOTIONKIT_MAX_INPUT_BYTES``
+    bytes in all, no member listed twice); ``gender`` is read as one short
+    string (``str`` or ``bytes``).  Nothing is unpickled.
 
     Raises
     ------
-    motionkit.convert.InputError
-        Not a zip/npz, a missing member, wrong shapes, non-finite values, a
-        SMPL-X (165-d) file, or a frame rate that is not a positive number.
+    motionkit.MotionkitError
+        (:class:`motionkit.convert.InputError` or
+        :class:`motionkit.io.InputFileError`): not a regular file or not an
+        npz, a member over a limit, a missing member, wrong shapes, non-finite
+        values, a SMPL-X (165-d) file, or a frame rate that is not a positive
+        number.
     """
-    source = io.BytesIO(raw) if isinstance(raw, (bytes, bytearray)) else Path(raw)
+    if not isinstance(raw, (bytes, bytearray)) and path == "<bytes>":
+        path = str(raw)
     try:
-        archive = np.load(source, allow_pickle=False)
-    except Exception as error:
-        raise InputError(f"{path}: not a readable .npz file ({type(error).__name__}: {error})") from None
+        archive = load_npz(raw, name=path)
+    except OSError as error:
+        raise InputError(f"{path}: cannot read ({error.strerror or error})") from None
     with archive:
-        try:
-            # Kept in the stored dtype: only the frames a clip uses are converted (and checked) later.
-            poses = _float_array(_member(archive, ("poses",), "poses", path), "poses", path)
-            trans = _float_array(_member(archive, _TRANS_KEYS, "translation", path), "trans", path)
-            betas = np.asarray(_member(archive, ("betas",), "betas", path), dtype=np.float64).reshape(-1)
-            gender = _as_gender(_member(archive, ("gender",), "gender", path), path)
-            fps_value = np.asarray(_member(archive, _FPS_KEYS, "frame rate", path))
-        except InputError:
-            raise
-        except Exception as error:  # a damaged member inside a valid zip
-            raise InputError(f"{path}: cannot read a member ({type(error).__name__}: {error})") from None
+        # Kept in the stored dtype: only the frames a clip uses are converted (and checked) later.
+        poses = _float_array(_member(archive, ("poses",), "poses", path), "poses", path)
+        trans = _float_array(_member(archive, _TRANS_KEYS, "translation", path), "trans", path)
+        betas = _float_array(_member(archive, ("betas",), "betas", path), "betas", path)
+        gender = archive.text(_member_key(archive, ("gender",), "gender", path))
+        fps_value = np.asarray(_member(archive, _FPS_KEYS, "frame rate", path))
+    betas = betas.astype(np.float64).reshape(-1)
     if poses.ndim != 2 or poses.shape[1] != 156:
         smplx = poses.ndim == 2 and poses.shape[1] == 165
         hint = " (an SMPL-X file: HumanML3D is built from the SMPL-H release)" if smplx else ""

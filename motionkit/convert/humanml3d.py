@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import csv
 import io
+import os
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
@@ -35,6 +36,7 @@ import numpy as np
 from ..exceptions import MotionkitError
 from ..features.mirror import mirror_caption_lines, mirror_joints, mirror_name
 from .amass import SmplhModels, amass_joints, model_gender, read_amass
+from ..io import read_text_file
 from ..util import sha256_file
 from .dataset import Clip, Conversion, Dataset, DatasetScan, InputError, Motion
 
@@ -49,6 +51,8 @@ REFERENCE_TRIMS = (("Eyes_Japan_Dataset", 3.0), ("MPI_HDM05", 3.0), ("TotalCaptu
                    ("MPI_Limits", 1.0), ("Transitions_mocap", 0.5))
 _INDEX_COLUMNS = ("source_path", "start_frame", "end_frame", "new_name")
 _MAX_TEXT_BYTES = 1 << 20
+#: Longest ``new_name`` (UTF-8 bytes): ``M{name}.npy`` and its temporaries must fit a file name (255 bytes).
+_MAX_NAME_BYTES = 200
 
 
 @dataclass(frozen=True)
@@ -69,18 +73,28 @@ class IndexRow:
 def read_index_csv(path) -> list:
     """Rows of ``index.csv`` (``source_path,start_frame,end_frame,new_name``).
 
+    Read with :func:`motionkit.io.read_text_file` (a regular file of at most
+    64 MiB of UTF-8; a spreadsheet's byte-order mark is dropped).
+
     Raises
     ------
     motionkit.MotionkitError
-        Missing columns, a frame that is not an integer, an unsafe or
-        duplicated ``new_name``.
+        Not a readable text file, missing columns, a frame that is not an
+        integer, an unsafe, over-long or duplicated ``new_name``.
     """
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as error:
-        raise MotionkitError(f"cannot read the index {path}: {error}") from None
+        text = read_text_file(path)
+    except OSError as error:
+        raise MotionkitError(f"cannot read the index {path}: {error.strerror or error}") from None
     reader = csv.DictReader(io.StringIO(text))
+    try:
+        return _index_rows(path, reader)
+    except csv.Error as error:
+        raise MotionkitError(f"{path} line {reader.line_num}: not a readable CSV row ({error})") from None
+
+
+def _index_rows(path: Path, reader: csv.DictReader) -> list:
     missing = [c for c in _INDEX_COLUMNS if c not in (reader.fieldnames or ())]
     if missing:
         raise MotionkitError(f"{path}: expected columns {','.join(_INDEX_COLUMNS)}, missing {', '.join(missing)}")
@@ -90,12 +104,16 @@ def read_index_csv(path) -> list:
         name = name[:-4] if name.endswith(".npy") else name
         if not name or "/" in name or "\\" in name or name.startswith(".") or name in seen:
             raise MotionkitError(f"{path} line {line}: bad or duplicated new_name {record['new_name']!r}")
+        if len(name.encode("utf-8")) > _MAX_NAME_BYTES:
+            raise MotionkitError(
+                f"{path} line {line}: new_name of {len(name)} characters is too long (at most "
+                f"{_MAX_NAME_BYTES} bytes: the output file names M{{name}}.npy are built from it)")
         try:
             start, end = int(record["start_frame"]), int(record["end_frame"])
         except (TypeError, ValueError):
             raise MotionkitError(f"{path} line {line}: start_frame/end_frame must be integers") from None
         seen.add(name)
-        rows.append(IndexRow(line, record["source_path"].strip(), start, end, name))
+        rows.append(IndexRow(line, (record["source_path"] or "").strip(), start, end, name))
     return rows
 
 
@@ -192,20 +210,17 @@ def humanact12_clip(raw: bytes, *, path: str = "") -> np.ndarray:
 
 def _read_captions(path) -> list:
     path = Path(path)
-    if not path.is_file() or path.is_symlink():
+    if not os.path.lexists(path):
         raise InputError(f"missing caption file {path}")
-    with open(path, "rb") as handle:
-        data = handle.read(_MAX_TEXT_BYTES + 1)
-    if len(data) > _MAX_TEXT_BYTES:
-        raise InputError(f"{path}: caption file larger than {_MAX_TEXT_BYTES} bytes")
-    try:
-        return [line.rstrip("\r") for line in data.decode("utf-8").split("\n") if line.strip()]
-    except UnicodeDecodeError:
-        raise InputError(f"{path}: captions are not UTF-8") from None
+    try:  # a link to a regular file is read like the file; a FIFO or a folder is named as such
+        text = read_text_file(path, max_bytes=_MAX_TEXT_BYTES)
+    except OSError as error:
+        raise InputError(f"cannot read the caption file {path}: {error.strerror or error}") from None
+    return [line.rstrip("\r") for line in text.split("\n") if line.strip()]
 
 
 def _captions(extra: dict) -> list:
-    if extra["mirror"] and extra.get("mirror_text") and Path(extra["mirror_text"]).is_file():
+    if extra["mirror"] and extra.get("mirror_text") and os.path.lexists(extra["mirror_text"]):
         return _read_captions(extra["mirror_text"])  # HumanML3D ships M*.txt itself
     lines = _read_captions(extra["text"])
     return mirror_caption_lines(lines) if extra["mirror"] else lines
@@ -292,22 +307,28 @@ def resolve_source(source_path: str, *, amass: Path, humanact12: Path | None):
             return None, relative
         tail = parts[2:] if len(parts) > 2 and parts[1] == "humanact12" else parts[1:]
         for candidate in (humanact12.joinpath(*tail), humanact12.joinpath("humanact12", *tail)):
-            if candidate.is_file():
+            if os.path.lexists(candidate):
                 return candidate, "humanact12/" + "/".join(tail)
         return None, "humanact12/" + "/".join(tail)
     stem = parts[-1][:-4] if parts[-1].endswith(".npy") else parts[-1]
     candidate = amass.joinpath(*parts[:-1], stem + ".npz")
-    return (candidate if candidate.is_file() else None), "/".join(parts[:-1] + [stem + ".npz"])
+    # Anything at that name is the input: the reader says what is wrong with a FIFO,
+    # a device or a folder (they are not "not found").
+    return (candidate if os.path.lexists(candidate) else None), "/".join(parts[:-1] + [stem + ".npz"])
 
 
 def _read_splits(splits: Path | None) -> tuple:
     membership, inputs, warnings = {}, {}, []
     for split in ("train", "val", "test"):
         path = None if splits is None else splits / f"{split}.txt"
-        if path is None or not path.is_file():
+        if path is None or not os.path.lexists(path):
             warnings.append(f"no {split}.txt in {splits}: its clips get no split")
             continue
-        for line in path.read_text(encoding="utf-8").split():
+        try:
+            text = read_text_file(path)
+        except OSError as error:
+            raise MotionkitError(f"cannot read the split list {path}: {error.strerror or error}") from None
+        for line in text.split():
             membership.setdefault(line.strip(), split)
         inputs[f"splits/{split}.txt"] = sha256_file(path)
     return membership, inputs, warnings
