@@ -6,6 +6,7 @@ from pathlib import Path
 
 import click
 
+from .options import POSITIVE
 from .output_paths import checked_output
 
 _PARAM_SUFFIXES = (".pkl", ".npz")
@@ -29,6 +30,14 @@ def _rest_and_params(motion: Path, body_model):
     return params, model.rest_joints(params.betas if len(params.betas) else None)
 
 
+def _rate(motion: Path, option, recorded) -> float:
+    """--fps, else the file's frame rate, else 20 FPS -- said on stderr, not silently."""
+    if option is not None or recorded is not None:
+        return option if option is not None else recorded
+    click.echo(f"{motion.name}: no frame rate recorded; using 20 FPS (set --fps)", err=True)
+    return 20.0
+
+
 def _rotations_of_joints(motion: Path, variant: str, rotations: str):
     """Poses, translation and rest joints of a joint motion (.npy joints or 263)."""
     from motionkit.body import SMPL_MALE_REST_JOINTS, fit_smpl
@@ -46,7 +55,7 @@ def _rotations_of_joints(motion: Path, variant: str, rotations: str):
 @export.command("bvh")
 @click.argument("motion", type=click.Path(dir_okay=False))
 @click.argument("output", type=click.Path(dir_okay=False))
-@click.option("--fps", type=click.FloatRange(min=0, min_open=True), default=None,
+@click.option("--fps", type=POSITIVE, default=None,
               help="Frame rate (default: the file's, else 20 for joints / 263 features).")
 @click.option("--rotations", type=click.Choice(["fit", "ik"]), default="fit", show_default=True,
               help="For joints / 263 input: fit SMPL, or the 263's IK rotations (swing only: no twist, "
@@ -63,7 +72,7 @@ def export_bvh(motion, output, fps, rotations, variant, body_model, overwrite):
     motion = Path(motion)
     if motion.suffix in _PARAM_SUFFIXES:
         params, rest = _rest_and_params(motion, body_model)
-        poses, trans, rate = params.poses, params.translation, fps or params.fps or 20.0
+        poses, trans, rate = params.poses, params.translation, _rate(motion, fps, params.fps)
     else:
         poses, trans, rest = _rotations_of_joints(motion, variant, rotations)
         rate = fps or 20.0
@@ -78,7 +87,7 @@ def export_bvh(motion, output, fps, rotations, variant, body_model, overwrite):
               help="SMPL / SMPL-H / SMPL-X file (.pkl/.npz) for body meshes; without it a skeleton mesh.")
 @click.option("--format", "file_format", type=click.Choice(["glb", "obj", "ply"]), default="glb", show_default=True,
               help="glb: OUTPUT is one scene file (one node per frame); obj/ply: OUTPUT is a folder of frames.")
-@click.option("--fps", type=click.FloatRange(min=0, min_open=True), default=None)
+@click.option("--fps", type=POSITIVE, default=None, help="Frame rate (default: the file's, else 20).")
 @click.option("--variant", type=click.Choice(["humanml3d", "fixed"]), default="humanml3d", show_default=True)
 @click.option("--overwrite", is_flag=True)
 def export_mesh(motion, output, body_model, file_format, fps, variant, overwrite):
@@ -108,7 +117,7 @@ def _meshes_of(motion: Path, body_model, variant: str, fps):
 
     if motion.suffix in _PARAM_SUFFIXES:
         params = load_smpl_params(motion)
-        rate = fps or params.fps or 20.0
+        rate = _rate(motion, fps, params.fps)
         if body_model is None:  # the first 22 joints of any SMPL-family pose, on the SMPL MALE skeleton
             joints = smplx_body_joints(params.poses, rest_joints=SMPL_MALE_REST_JOINTS, translation=params.translation)
             return (*skeleton_meshes(joints), rate)

@@ -7,6 +7,7 @@ from pathlib import Path
 import click
 import numpy as np
 
+from .options import NON_NEGATIVE, POSITIVE
 from .output_paths import checked_output
 
 #: AIST++ pickles hold 60 FPS motion (``motionkit convert aist++`` expects it).
@@ -21,7 +22,7 @@ def fit() -> None:
 @fit.command("smpl")
 @click.argument("motion", type=click.Path(dir_okay=False))
 @click.argument("output", type=click.Path(dir_okay=False))
-@click.option("--fps", type=click.FloatRange(min=0, min_open=True), default=20.0, show_default=True,
+@click.option("--fps", type=POSITIVE, default=20.0, show_default=True,
               help="Frame rate of MOTION (HumanML3D: 20).")
 @click.option("--variant", type=click.Choice(["humanml3d", "fixed"]), default="humanml3d", show_default=True,
               help="Variant of 263 features (ignored for joints).")
@@ -29,7 +30,7 @@ def fit() -> None:
               help="SMPL model file (.pkl/.npz): rest joints and shape.")
 @click.option("--num-betas", type=click.IntRange(min=0), default=0, show_default=True,
               help="Shape coefficients to fit (needs --body-model).")
-@click.option("--smoothness", type=click.FloatRange(min=0), default=0.01, show_default=True)
+@click.option("--smoothness", type=NON_NEGATIVE, default=0.01, show_default=True)
 @click.option("--max-evaluations", type=click.IntRange(min=1), default=10, show_default=True)
 @click.option("--backend", type=click.Choice(["scipy", "torch"]), default="scipy", show_default=True,
               help="scipy: sparse least squares; torch: L-BFGS on the same residual (--device cuda for a GPU).")

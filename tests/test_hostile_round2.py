@@ -194,3 +194,48 @@ def test_index_csv_names_that_cannot_be_file_names_are_refused(tmp_path):
     index.write_bytes(b"source_path,start_frame,end_frame,new_name\nx.npy,0,1,caf\xe9\n")
     with pytest.raises(MotionkitError, match=r"index\.csv: not UTF-8 text \(byte 56: invalid continuation"):
         read_index_csv(index)
+
+
+# --------------------------------------------------------------------------- 3, 9, 10, 11: export / fit
+
+
+def test_export_and_fit_hostile_parameter_files(tmp_path, bomb):
+    from cli_cases import one_line_error, run_cases
+
+    from motionkit.synthetic import walking
+
+    def params(name, frames=5, value=0.0, **extra):
+        np.savez(tmp_path / name, smpl_poses=np.full((frames, 72), value), smpl_trans=np.zeros((frames, 3)), **extra)
+        return tmp_path / name
+
+    np.save(tmp_path / "walk.npy", walking(30))
+    os.mkfifo(tmp_path / "fifo.npz")
+    (tmp_path / "devzero.npz").symlink_to("/dev/zero")
+    cases = {
+        "bomb": ["export", "bvh", bomb, tmp_path / "bomb.bvh"],  # 3
+        "zero_frames_bvh": ["export", "bvh", params("zero.npz", frames=0), tmp_path / "zero.bvh"],  # 9
+        "zero_frames_mesh": ["export", "mesh", tmp_path / "zero.npz", tmp_path / "zero.glb"],
+        "huge_mesh": ["export", "mesh", params("huge.npz", value=1e30), tmp_path / "huge.glb"],  # 10
+        "fps_zero": ["export", "bvh", params("fps0.npz", fps=np.array([0.0])), tmp_path / "fps0.bvh"],
+        "fps_unknown": ["export", "bvh", params("fpsnan.npz", fps=np.array([np.nan])), tmp_path / "nan.bvh"],
+        "fifo": ["export", "bvh", tmp_path / "fifo.npz", tmp_path / "fifo.bvh"],  # 11
+        "dev_zero": ["export", "mesh", tmp_path / "devzero.npz", tmp_path / "devzero.glb"],
+        "smoothness_inf": ["fit", "smpl", tmp_path / "walk.npy", tmp_path / "inf.npz", "--smoothness", "inf"],  # 9
+        "smoothness_nan": ["fit", "smpl", tmp_path / "walk.npy", tmp_path / "nan.npz", "--smoothness", "nan"],
+        "fps_nan_option": ["export", "bvh", tmp_path / "walk.npy", tmp_path / "w.bvh", "--fps", "nan"],
+    }
+    results = dict(zip(cases, run_cases([["motionkit", *case] for case in cases.values()], timeout=120)))
+
+    assert f"bomb_poses.npz[poses]: claims {BOMB_FRAMES} frames, more than the limit" in one_line_error(results["bomb"])
+    assert results["bomb"]["peak_mb"] < 1000 and not (tmp_path / "bomb.bvh").exists()
+    assert one_line_error(results["zero_frames_bvh"]).endswith("zero.npz: no frames (poses (0, 72))")
+    assert one_line_error(results["zero_frames_mesh"]).endswith("zero.npz: no frames (poses (0, 72))")
+    assert "poses have components up to 1e+30; expected axis-angle rotations" in one_line_error(results["huge_mesh"])
+    assert one_line_error(results["fps_zero"]).endswith("fps0.npz: fps is 0; a frame rate must be a positive number")
+    assert results["fps_unknown"]["status"] == 0
+    assert "fpsnan.npz: no frame rate recorded; using 20 FPS (set --fps)" in results["fps_unknown"]["stderr"]
+    assert one_line_error(results["fifo"]).endswith("fifo.npz: not a regular file (a FIFO); refused")
+    assert one_line_error(results["dev_zero"]).endswith("devzero.npz: not a regular file (a character device); refused")
+    for name, value in (("smoothness_inf", "inf"), ("smoothness_nan", "nan"), ("fps_nan_option", "nan")):
+        assert results[name]["status"] == 2 and f"'{value}' is not a finite number" in results[name]["stderr"]
+    assert not any((tmp_path / name).exists() for name in ("zero.bvh", "zero.glb", "huge.glb", "fps0.bvh"))

@@ -192,6 +192,9 @@ def fit_smpl(
     """
     if backend not in ("scipy", "torch"):
         raise ParameterError(f"backend must be 'scipy' or 'torch', got {backend!r}")
+    for name, weight in (("smoothness", smoothness), ("prior", prior), ("shape_prior", shape_prior)):
+        if isinstance(weight, bool) or not isinstance(weight, (int, float, np.number)) or not 0 <= weight < np.inf:
+            raise ParameterError(f"{name} must be a finite number >= 0, got {weight!r}")  # inf / NaN: issue 21
     start = time.perf_counter()
     positions, rest = _validated(joints, rest_joints, body_model, num_betas)
     num_frames = len(positions)

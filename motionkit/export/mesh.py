@@ -110,9 +110,19 @@ def _placed_capsule(vertices: np.ndarray, start: np.ndarray, bone: np.ndarray) -
             + vertices[None, :, 1, None] * v[:, None, :] + along[:, :, None] * axis[:, None, :])
 
 
+def _finite_vertices(vertices) -> np.ndarray:
+    vertices = np.asarray(vertices)
+    if vertices.ndim != 3 or vertices.shape[0] < 1 or vertices.shape[2] != 3:
+        raise ParameterError(f"vertices must have shape (T >= 1, V, 3), got {vertices.shape}")
+    if not np.all(np.isfinite(vertices)):
+        raise ParameterError("the meshes have NaN or inf vertices (the motion's values overflow); nothing written")
+    return vertices
+
+
 def write_mesh_sequence(directory, stem: str, vertices, faces, *, file_format: Literal["obj", "ply"] = "obj") -> list:
     """One mesh file per frame, ``<directory>/<stem>_00000.<format>`` ...; returns the paths."""
     trimesh = _trimesh()
+    vertices = _finite_vertices(vertices)
     if file_format not in ("obj", "ply"):
         raise ParameterError(f"file_format must be 'obj' or 'ply', got {file_format!r}")
     paths = []
@@ -129,6 +139,7 @@ def write_mesh_sequence(directory, stem: str, vertices, faces, *, file_format: L
 def write_glb(path, vertices, faces, *, fps: float) -> None:
     """One ``.glb`` scene, one node per frame (see the module docstring for the layout)."""
     trimesh = _trimesh()
+    vertices = _finite_vertices(vertices)
     scene = trimesh.Scene()
     for frame, frame_vertices in enumerate(np.asarray(vertices)):
         scene.add_geometry(trimesh.Trimesh(frame_vertices, faces, process=False),

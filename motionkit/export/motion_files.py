@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -18,19 +19,26 @@ JOINT_KEYS_HELP = "v_template, shapedirs, J_regressor, kintree_table"
 def load_joint_motion(path, *, variant: str = "humanml3d") -> np.ndarray:
     """Joints ``(T, 22, 3)`` (metres) from a ``.npy`` of joints ``(T, J >= 22, 3)`` or of 263 features ``(T, 263)``."""
     from ..features import HML263_DIM, hml263_to_joints
+    from ..features.bounds import valid_motion
+    from ..io import InputFileError
 
     path = Path(path)
-    if not path.exists():  # a special file is refused by load_npy, which says what it is
+    if not os.path.lexists(path):  # a special file is refused by load_npy, which says what it is
         raise MotionkitError(f"motion file not found: {path}")
     try:
         array = load_npy(path)
+    except InputFileError:
+        raise
     except Exception as error:  # not a plain .npy: one clear message
         raise MotionkitError(f"cannot read {path} as .npy: {error}") from error
-    if array.ndim == 2 and array.shape[1] == HML263_DIM:
-        return np.asarray(hml263_to_joints(array.astype(np.float64), variant=variant))
-    if array.ndim == 3 and array.shape[1] >= 22 and array.shape[2] == 3:
-        return np.asarray(array[:, :22], dtype=np.float64)
-    raise MotionkitError(f"{path}: expected joints (T, 22, 3) or HumanML3D features (T, 263), got {array.shape}")
+    if array.ndim == 2 and array.shape[1] == HML263_DIM and len(array) >= 1:
+        joints = np.asarray(hml263_to_joints(array.astype(np.float64), variant=variant))
+    elif array.ndim == 3 and array.shape[1] >= 22 and array.shape[2] == 3:
+        joints = np.asarray(array[:, :22], dtype=np.float64)
+    else:
+        raise MotionkitError(
+            f"{path}: expected joints (T, 22, 3) or HumanML3D features (T, 263), T >= 1, got {array.shape}")
+    return valid_motion(joints, name=str(path), min_joints=22, min_frames=1)
 
 
 def load_model_file(path, *, skinning: bool, num_pose_joints: int | None = None):
