@@ -6,6 +6,7 @@ from pathlib import Path
 
 import click
 
+from .options import POSITIVE
 from .render_cmd import output_path
 
 
@@ -27,7 +28,7 @@ def plot() -> None:
 @click.option("--music", required=True, type=click.Path(exists=True),
               help="Music (.wav) or 60-FPS beat file (.npy/.txt), or a folder searched like eval --music.")
 @click.option("--out", "-o", required=True, type=click.Path(dir_okay=False), help="Image (.png, .svg, .pdf).")
-@click.option("--fps", type=float, default=20.0, show_default=True, help="Frame rate of MOTION.")
+@click.option("--fps", type=POSITIVE, default=20.0, show_default=True, help="Frame rate of MOTION.")
 @click.option("--protocol", type=click.Choice(["bailando", "fact", "edge"]), default="bailando", show_default=True,
               help="Dance protocol (as motionkit eval): BAS variant and the beats kept.")
 @click.option("--input", "input_kind", type=click.Choice(["auto", "hml263", "joints"]), default="auto",
@@ -53,17 +54,21 @@ def plot_beats_command(motion, music, out, fps, protocol, input_kind, overwrite)
 @click.option("--out", "-o", required=True, type=click.Path(dir_okay=False), help="Image (.png, .svg, .pdf).")
 @click.option("--stats", type=click.Path(exists=True, file_okay=False),
               help="Folder with Mean.npy and Std.npy (z-score against the corpus); default: per channel over the clip.")
-@click.option("--fps", type=float, default=20.0, show_default=True)
+@click.option("--fps", type=POSITIVE, default=20.0, show_default=True)
 @click.option("--overwrite", is_flag=True, help="Replace OUT if it exists.")
 def plot_features_command(features_file, out, stats, fps, overwrite):
     """The 263 HumanML3D channels as a heat map, one band per layout group."""
     from motionkit.io import load_npy
+    from motionkit.util import valid_features
     from motionkit.viz import plot_features
 
     path = output_path(out, [features_file], overwrite)
     mean = std = None
     if stats is not None:
         mean, std = load_npy(Path(stats) / "Mean.npy"), load_npy(Path(stats) / "Std.npy")
-    figure = plot_features(load_npy(features_file), mean=mean, std=std, fps=fps, title=Path(features_file).stem)
+    # NaN / inf features are a broken file: an error, not a picture with black bands and exit 0
+    # (plot_features itself still draws them, for looking into one from Python).
+    features = valid_features(load_npy(features_file), name=str(features_file), batched=False)
+    figure = plot_features(features, mean=mean, std=std, fps=fps, title=Path(features_file).stem)
     save_figure(figure, path)
     click.echo(f"wrote {path}", err=True)

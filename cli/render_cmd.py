@@ -6,6 +6,8 @@ from pathlib import Path
 
 import click
 
+from .options import FINITE, POSITIVE
+
 VIEW_CHOICES = ("iso", "front", "back", "left", "right", "top")
 
 
@@ -57,7 +59,7 @@ def motion_ticks(motion, fps: float) -> list[float]:
 @click.option("--out", "-o", required=True, type=click.Path(dir_okay=False),
               help="Output: .mp4 (H.264), .gif, or .png (filmstrip of --frames key frames).")
 @click.option("--id", "ids", multiple=True, help="Clip id in a converted folder (repeatable).")
-@click.option("--fps", type=float, default=20.0, show_default=True, help="Frame rate of the inputs (and the video).")
+@click.option("--fps", type=POSITIVE, default=20.0, show_default=True, help="Frame rate of the inputs (and the video).")
 @click.option("--input", "input_kind", type=click.Choice(["auto", "hml263", "joints"]), default="auto",
               show_default=True, help="What the files hold (auto: by shape).")
 @click.option("--view", type=click.Choice(VIEW_CHOICES), default="iso", show_default=True,
@@ -67,12 +69,12 @@ def motion_ticks(motion, fps: float) -> list[float]:
 @click.option("--size", "panel_pixels", type=click.IntRange(64, 2048), default=None,
               help="Pixels per square panel, a multiple of 16 (default: 480 for videos, 240 per filmstrip frame).")
 @click.option("--music", type=click.Path(dir_okay=False), help="Audio muxed into the .mp4 (any format ffmpeg reads).")
-@click.option("--music-offset", type=float, default=0.0, show_default=True,
+@click.option("--music-offset", type=FINITE, default=0.0, show_default=True,
               help="Music time (s) at the first frame; negative delays the music.")
 @click.option("--ticks", is_flag=True, help="Mix a click at every kinematic beat of the first motion into the music.")
 @click.option("--overlay", type=click.Path(dir_okay=False),
               help="Points drawn over the first motion: .npy (T, K, 3) metres or AIST++ keypoints3d .pkl (cm).")
-@click.option("--overlay-scale", type=float, default=1.0, show_default=True,
+@click.option("--overlay-scale", type=FINITE, default=1.0, show_default=True,
               help="Factor on the overlay points (0.01: cm to m; 1/smpl_scaling puts AIST++ keypoints on "
                    "converted joints).")
 @click.option("--title", "titles", multiple=True,

@@ -65,7 +65,9 @@ __all__ = [
     "max_input_bytes",
     "max_input_frames",
     "max_text_bytes",
+    "max_audio_seconds",
     "DEFAULT_MAX_TEXT_BYTES",
+    "DEFAULT_MAX_AUDIO_SECONDS",
     "open_regular_file",
     "check_regular_file",
     "read_regular_file",
@@ -88,6 +90,9 @@ DEFAULT_MAX_FRAMES = 360_000
 #: env ``MOTIONKIT_MAX_TEXT_BYTES``.  HumanML3D's index.csv is 2 MB, a manifest
 #: of 30 000 clips about 5 MB.
 DEFAULT_MAX_TEXT_BYTES = 64 << 20
+#: Longest audio track decoded whole (seconds); env ``MOTIONKIT_MAX_AUDIO_SECONDS``.  A
+#: compressed file can hold hours of silence in kilobytes (2 h of FLAC: 737 kB, 2.6 GB decoded).
+DEFAULT_MAX_AUDIO_SECONDS = 1800
 _NUMERIC_KINDS = "biufc"
 _BYTES_ENV = "MOTIONKIT_MAX_INPUT_BYTES"
 _TEXT_ENV = "MOTIONKIT_MAX_TEXT_BYTES"
@@ -140,6 +145,11 @@ def max_input_bytes(value=None) -> int:
 def max_input_frames(value=None) -> int:
     """The frame limit in force: ``value``, else ``$MOTIONKIT_MAX_FRAMES``, else the default."""
     return _limit(value, "MOTIONKIT_MAX_FRAMES", DEFAULT_MAX_FRAMES, "max_frames")
+
+
+def max_audio_seconds(value=None) -> int:
+    """The audio-duration limit in force: ``value``, else ``$MOTIONKIT_MAX_AUDIO_SECONDS``, else the default."""
+    return _limit(value, "MOTIONKIT_MAX_AUDIO_SECONDS", DEFAULT_MAX_AUDIO_SECONDS, "max_seconds")
 
 
 def max_text_bytes(value=None) -> int:

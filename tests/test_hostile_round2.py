@@ -239,3 +239,87 @@ def test_export_and_fit_hostile_parameter_files(tmp_path, bomb):
     for name, value in (("smoothness_inf", "inf"), ("smoothness_nan", "nan"), ("fps_nan_option", "nan")):
         assert results[name]["status"] == 2 and f"'{value}' is not a finite number" in results[name]["stderr"]
     assert not any((tmp_path / name).exists() for name in ("zero.bvh", "zero.glb", "huge.glb", "fps0.bvh"))
+
+
+# --------------------------------------------------------------------------- 2, 4, 9, 10, 11: render / plot
+
+
+def _silent_flac(path, seconds):
+    """``seconds`` of 8-kHz silence as FLAC: kilobytes on disk, ~176 kB per second of float32 at 44.1 kHz decoded."""
+    import subprocess
+
+    from motionkit.viz.video import ffmpeg_exe
+
+    subprocess.run([ffmpeg_exe(), "-nostdin", "-loglevel", "error", "-f", "lavfi", "-i", "anullsrc=r=8000:cl=mono",
+                    "-t", str(seconds), "-c:a", "flac", "-y", str(path)], check=True)
+    return path
+
+
+def test_render_and_plot_hostile_inputs(tmp_path):
+    from cli_cases import one_line_error, run_cases
+
+    from motionkit.synthetic import walking
+    from motionkit.viz.video import AUDIO_RATE, decode_audio
+
+    walk = tmp_path / "walk.npy"
+    np.save(walk, walking(30)[:30])
+    np.save(tmp_path / "huge.npy", np.full((30, 22, 3), 1e30))
+    np.save(tmp_path / "empty.npy", np.zeros((0, 22, 3)))
+    np.save(tmp_path / "flat.npy", np.zeros((30, 17, 2)))
+    np.save(tmp_path / "nan263.npy", np.full((10, 263), np.nan, np.float32))
+    os.mkfifo(tmp_path / "fifo.pkl")
+    os.mkfifo(tmp_path / "fifo.wav")
+    (tmp_path / "zero.pkl").symlink_to("/dev/zero")
+    (tmp_path / "zero.wav").symlink_to("/dev/zero")
+    flac = _silent_flac(tmp_path / "hour.flac", 3600)  # 1 h: 635 MB of samples at 44.1 kHz if decoded whole
+    render = ["motionkit", "render", walk, "--size", "64", "-o"]
+    cases = {
+        "long_music": [*render, tmp_path / "music.mp4", "--music", flac, "--music-offset", "1800"],  # 4
+        "overlay_fifo": [*render, tmp_path / "a.mp4", "--overlay", tmp_path / "fifo.pkl"],  # 2
+        "overlay_zero": [*render, tmp_path / "b.mp4", "--overlay", tmp_path / "zero.pkl"],
+        "overlay_2d": [*render, tmp_path / "c.mp4", "--overlay", tmp_path / "flat.npy"],  # 9
+        "music_fifo": [*render, tmp_path / "d.mp4", "--music", tmp_path / "fifo.wav"],  # 11
+        "music_zero": [*render, tmp_path / "e.mp4", "--music", tmp_path / "zero.wav"],
+        "huge": ["motionkit", "render", tmp_path / "huge.npy", "-o", tmp_path / "f.mp4"],  # 9
+        "empty": ["motionkit", "render", tmp_path / "empty.npy", "-o", tmp_path / "g.mp4"],
+        "fps_zero": [*render, tmp_path / "h.mp4", "--fps", "0"],
+        "offset_nan": [*render, tmp_path / "i.mp4", "--music", flac, "--music-offset", "nan"],
+        "plot_nan": ["motionkit", "plot", "features", tmp_path / "nan263.npy", "-o", tmp_path / "p.png"],  # 10
+    }
+    results = dict(zip(cases, run_cases(list(cases.values()), timeout=120)))
+
+    assert results["long_music"]["status"] == 0, results["long_music"]["stderr"]
+    assert results["long_music"]["peak_mb"] < 500, results["long_music"]["peak_mb"]  # 2.5 GB before
+    audio = decode_audio(tmp_path / "music.mp4")
+    assert abs(audio.shape[0] / AUDIO_RATE - 30 / 20) < 0.05 and np.abs(audio).max() < 1e-3
+    assert one_line_error(results["overlay_fifo"]).endswith("fifo.pkl: not a regular file (a FIFO); refused")
+    assert one_line_error(results["overlay_zero"]).endswith("zero.pkl: not a regular file (a character device); refused")
+    assert one_line_error(results["overlay_2d"]).endswith("flat.npy: overlay points must have shape (T, K, 3), "
+                                                          "got (30, 17, 2)")
+    assert one_line_error(results["music_fifo"]).endswith("fifo.wav: not a regular file (a FIFO); refused")
+    assert one_line_error(results["music_zero"]).endswith("zero.wav: not a regular file (a character device); refused")
+    assert "huge.npy has coordinates up to 1e+30; expected joint positions in metres" in one_line_error(results["huge"])
+    assert one_line_error(results["empty"]).endswith("empty.npy: a motion to draw needs at least 2 frames, "
+                                                     "got shape (0, 22, 3)")
+    assert results["fps_zero"]["status"] == 2 and "'0' is not > 0" in results["fps_zero"]["stderr"]
+    assert results["offset_nan"]["status"] == 2 and "'nan' is not a finite number" in results["offset_nan"]["stderr"]
+    assert "nan263.npy contains NaN or inf values (2630 entries" in one_line_error(results["plot_nan"])
+    assert not (tmp_path / "p.png").exists()
+
+
+def test_audio_is_decoded_up_to_the_limit_only(tmp_path, monkeypatch):
+    from scipy.io import wavfile
+
+    from motionkit.audio.files import load_audio
+    from motionkit.viz.video import decode_audio
+
+    wavfile.write(str(tmp_path / "ten.wav"), 8000, np.zeros(80_000, np.float32))
+    signal, rate = load_audio(tmp_path / "ten.wav")
+    assert rate == 8000 and signal.shape == (80_000,)
+    monkeypatch.setenv("MOTIONKIT_MAX_AUDIO_SECONDS", "5")
+    for read in (load_audio, decode_audio):
+        with pytest.raises(ParameterError, match=r"ten\.wav: more than 5 s of audio \(raise the limit"):
+            read(tmp_path / "ten.wav")
+    assert decode_audio(tmp_path / "ten.wav", offset=8.0, duration=1.0).shape == (44_100,)  # a span is fine
+    with pytest.raises(ParameterError, match=r"audio file not found: .*missing\.wav"):
+        load_audio(tmp_path / "missing.wav")

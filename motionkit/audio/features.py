@@ -69,12 +69,11 @@ def audio_features(path, *, fps: float = 20.0, start_bpm: float | None = None) -
     """
     if not fps > 0:
         raise ParameterError(f"fps must be positive, got {fps!r}")
+    from .files import load_audio
+
     librosa = _librosa()
     sample_rate = int(round(fps * HOP_LENGTH))
-    try:
-        signal, _ = librosa.load(str(path), sr=sample_rate, mono=True)
-    except Exception as error:  # soundfile / audioread raise many types (EOFError too) for a bad file
-        raise ParameterError(f"{path}: cannot read audio ({type(error).__name__}: {error})") from error
+    signal, _ = load_audio(path, sr=sample_rate, mono=True)  # a regular file, bounded bytes and seconds
     if signal.size == 0:
         raise ParameterError(f"{path}: the audio file holds no samples")
     envelope = librosa.onset.onset_strength(y=signal, sr=sample_rate, hop_length=HOP_LENGTH)

@@ -41,6 +41,7 @@ with y up, which equals EDGE's z-up frame.
 
 from __future__ import annotations
 
+import io
 import math
 import warnings
 from dataclasses import dataclass, field
@@ -55,7 +56,7 @@ from ..exceptions import ParameterError
 from ..features.bounds import valid_position_range
 from ..features.resample import resample
 from ..features.stillness import is_too_still, still_note
-from ..io import InputFileError, load_npy
+from ..io import InputFileError, load_npy, read_text_file
 from ..metrics.fid import normalize_by
 from ..util import valid_choice, valid_fps, valid_numeric
 from .dance_metrics import DANCE_METRICS, DanceMetric, sequence_metrics, set_metrics
@@ -199,7 +200,7 @@ def reference_paths(gt_dir, *, split: str | None = None) -> dict[str, Path]:
             list_path = root / f"{name}.txt"
             if not list_path.is_file():
                 raise ParameterError(f"split list not found: {list_path}")
-            wanted += [line.strip() for line in list_path.read_text().splitlines() if line.strip()]
+            wanted += [line.strip() for line in read_text_file(list_path).splitlines() if line.strip()]
         missing = [clip for clip in wanted if clip not in paths]
         if missing:
             raise ParameterError(
@@ -268,8 +269,8 @@ def find_music(music, clip_id: str) -> Path:
 
 def _read_beats(path: Path) -> np.ndarray:
     try:
-        if path.suffix == ".txt":
-            beats = np.loadtxt(path, ndmin=1)
+        if path.suffix == ".txt":  # a regular UTF-8 file of at most 64 MiB (a FIFO would hang loadtxt)
+            beats = np.loadtxt(io.StringIO(read_text_file(path)), ndmin=1)
         else:
             beats = load_npy(path)
     except InputFileError:
@@ -291,12 +292,9 @@ def beats_of_music(path, protocol: str, clip_id: str) -> np.ndarray:
     path = Path(path)
     if path.suffix != ".wav":
         return _read_beats(path)
-    import librosa
+    from ..audio.files import load_audio
 
-    try:
-        audio, sr = librosa.load(path, sr=None, mono=True)
-    except Exception as error:  # librosa / soundfile raise many types for a bad file
-        raise ParameterError(f"{path}: cannot read audio ({error})") from None
+    audio, sr = load_audio(path, sr=None, mono=True)  # a regular file, bounded bytes and seconds
     if protocol == "fact":
         # A name without an AIST music id (e.g. take_01_dancer_02_main_v2) gets librosa's default prior.
         music_id = music_id_of(clip_id)

@@ -79,29 +79,53 @@ def motion_from_array(
     array, *, fps: float = 20.0, kind: InputKind = "auto", title: str = "", overlay=None, source: str = "array"
 ) -> MotionToDraw:
     """A :class:`MotionToDraw` from features or joints (see the module docstring)."""
+    from ..features.bounds import valid_position_range
+    from ..util import valid_fps
+
+    fps = valid_fps(fps)
     array = np.asarray(array)
     if not (np.issubdtype(array.dtype, np.floating) or np.issubdtype(array.dtype, np.integer)):
         raise ParameterError(f"{source}: expected a numeric array, got dtype {array.dtype}")
+    if array.ndim >= 1 and array.shape[0] < 2:
+        raise ParameterError(f"{source}: a motion to draw needs at least 2 frames, got shape {array.shape}")
+    if array.dtype.kind == "f" and not np.all(np.isfinite(array)):
+        raise ParameterError(f"{source}: contains NaN or inf values")
     joints, contacts = _joints_of(array, kind, source)
-    if joints.shape[0] < 2:
-        raise ParameterError(f"{source}: a motion to draw needs at least 2 frames, got {joints.shape[0]}")
     if not np.all(np.isfinite(joints)):
         raise ParameterError(f"{source}: contains NaN or inf joint positions")
+    valid_position_range(joints, source)  # 1e30 m is finite, but no picture
     if contacts is None:
         contacts = computed_contacts(joints, fps)
-    if overlay is not None:
-        overlay = np.asarray(overlay, dtype=np.float64)
-        if overlay.ndim != 3 or overlay.shape[2] != 3:
-            raise ParameterError(f"overlay points must have shape (T, K, 3), got {overlay.shape}")
+    overlay = None if overlay is None else valid_overlay(overlay)
     return MotionToDraw(joints=joints, contacts=contacts, title=title, overlay=overlay)
+
+
+def valid_overlay(points, source: str = "overlay points") -> np.ndarray:
+    """Overlay points as float64 ``(T, K, 3)``: numeric, NaN allowed (a missed detection), no inf or huge values."""
+    from ..features.bounds import valid_position_range
+
+    points = np.asarray(points)
+    if points.dtype.kind not in "biuf":
+        raise ParameterError(f"{source} must be numeric, got dtype {points.dtype}")
+    points = points.astype(np.float64)
+    if points.ndim != 3 or points.shape[2] != 3 or points.shape[0] < 1:
+        raise ParameterError(f"{source} must have shape (T, K, 3), got {points.shape}")
+    if np.any(np.isinf(points)):
+        raise ParameterError(f"{source} contain inf values (NaN marks a missing point)")
+    valid_position_range(np.nan_to_num(points, nan=0.0), source)
+    return points
 
 
 def caption_of(texts_dir: Path, clip_id: str) -> str:
     """First caption of ``texts_dir/{clip_id}.txt`` (HumanML3D ``caption#tokens#start#end`` lines), or ''."""
+    from ..io import read_text_file
+
     path = Path(texts_dir) / f"{clip_id}.txt"
-    if not path.is_file() or path.is_symlink():
+    try:  # a caption is decoration: an unreadable, special or huge file gives none
+        text = read_text_file(path, max_bytes=1 << 20)
+    except (OSError, ParameterError):
         return ""
-    for line in path.read_text(encoding="utf-8", errors="replace").splitlines():
+    for line in text.splitlines():
         caption = line.split("#", 1)[0].strip()
         if caption:
             return caption
@@ -132,15 +156,23 @@ def read_keypoints(path, *, scale: float = 1.0) -> np.ndarray:
     AIST++ world units are ``smpl_scaling * SMPL + smpl_trans`` (cm); the converter's
     joints are ``SMPL + smpl_trans / smpl_scaling``, so ``scale = 1 / smpl_scaling``
     puts the keypoints on the converted skeleton (``0.01``: plain metres)."""
+    from ..io import InputFileError, load_npy
+
     path = Path(path)
-    if path.suffix == ".pkl":
-        from ..body.safe_pickle import safe_load_pickle
+    try:
+        if path.suffix == ".pkl":
+            from ..body.safe_pickle import safe_load_pickle
 
-        data = safe_load_pickle(path.read_bytes())
-        if not isinstance(data, dict) or not ({"keypoints3d_optim", "keypoints3d"} & set(data)):
-            raise ParameterError(f"{path}: expected an AIST++ keypoints3d pickle (keys keypoints3d[_optim])")
-        points = data.get("keypoints3d_optim", data.get("keypoints3d"))
-        return np.asarray(points, dtype=np.float64) * scale
-    from ..io import load_npy
-
-    return np.asarray(load_npy(path), dtype=np.float64) * scale
+            data = safe_load_pickle(path)  # a regular file, bounded: a FIFO or /dev/zero is refused
+            if not isinstance(data, dict) or not ({"keypoints3d_optim", "keypoints3d"} & set(data)):
+                raise ParameterError(f"{path}: expected an AIST++ keypoints3d pickle (keys keypoints3d[_optim])")
+            points = data.get("keypoints3d_optim", data.get("keypoints3d"))
+        else:
+            points = load_npy(path)
+    except (ParameterError, InputFileError):
+        raise
+    except OSError as error:
+        raise ParameterError(f"{path}: cannot read ({error.strerror or error})") from None
+    except Exception as error:  # a damaged pickle: one line
+        raise ParameterError(f"{path}: not a readable keypoint file ({type(error).__name__}: {error})") from None
+    return valid_overlay(np.asarray(points) * float(scale), f"{path}: overlay points")

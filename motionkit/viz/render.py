@@ -78,6 +78,8 @@ def render_motion(
     if music is not None and path.suffix.lower() != ".mp4":
         raise ParameterError(f"{path}: music can only be muxed into an .mp4")
     fps = valid_fps(fps)
+    if not np.isfinite(music_offset):
+        raise ParameterError(f"music_offset must be a finite number of seconds, got {music_offset!r}")
     motions = [motions] if hasattr(motions, "joints") else list(motions)
     scene = build_scene(motions, fps=fps, view=view, columns=columns, panel_pixels=panel_pixels)
     with atomic_output(path) as tmp:

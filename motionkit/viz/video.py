@@ -8,6 +8,7 @@ refused.
 
 from __future__ import annotations
 
+import os
 import subprocess
 import tempfile
 from pathlib import Path
@@ -59,13 +60,38 @@ def _run(args: list, what: str) -> bytes:
     return result.stdout
 
 
-def decode_audio(path, *, rate: int = AUDIO_RATE) -> np.ndarray:
-    """Any audio file ffmpeg reads, as float32 mono samples at ``rate`` Hz."""
+def decode_audio(path, *, rate: int = AUDIO_RATE, offset: float = 0.0, duration=None) -> np.ndarray:
+    """Audio of a file ffmpeg reads, as float32 mono samples at ``rate`` Hz.
+
+    Only ``[offset, offset + duration)`` seconds are decoded (ffmpeg seeks
+    before decoding), so a 10-s video of a 2-h track costs 10 s of samples.
+    Without ``duration`` the whole track is decoded, up to the audio limit
+    (:func:`motionkit.io.max_audio_seconds`, ``MOTIONKIT_MAX_AUDIO_SECONDS``):
+    a longer track is refused, not decoded into gigabytes.
+
+    Raises
+    ------
+    motionkit.ParameterError
+        Missing file; not a regular file (a FIFO, a device, a folder: named
+        so); over the byte or duration limit; ffmpeg cannot decode it.
+    """
+    from ..io import check_regular_file, max_audio_seconds
+
     path = Path(path)
-    if not path.is_file():
+    if not os.path.lexists(path):
         raise ParameterError(f"music file not found: {path}")
-    raw = _run(["-i", str(path), "-vn", "-f", "f32le", "-ac", "1", "-ar", str(rate), "-"], f"{path}")
-    return np.frombuffer(raw, dtype=np.float32)
+    try:
+        check_regular_file(path)
+    except OSError as error:
+        raise ParameterError(f"{path}: cannot read ({error.strerror or error})") from None
+    limit = max_audio_seconds()
+    span = limit + 1.0 if duration is None else min(float(duration), float(limit))
+    raw = _run(["-ss", f"{max(float(offset), 0.0):.6f}", "-t", f"{span:.6f}", "-i", str(path), "-vn", "-f", "f32le",
+                "-ac", "1", "-ar", str(rate), "-"], f"{path}")
+    samples = np.frombuffer(raw, dtype=np.float32)
+    if duration is None and samples.shape[0] > limit * rate:
+        raise ParameterError(f"{path}: more than {limit} s of audio (raise the limit with MOTIONKIT_MAX_AUDIO_SECONDS)")
+    return samples
 
 
 def audio_duration(path) -> float:
@@ -98,12 +124,14 @@ def mux_audio(video: Path, music, out: Path, *, duration: float, offset: float =
     the start of the music, negative delays it.  The audio is cut at the
     video's ``duration``.  ``ticks``: seconds (video time) of clicks mixed in.
     """
-    samples = decode_audio(music)
-    start = int(round(offset * AUDIO_RATE))
-    samples = samples[start:] if start >= 0 else np.concatenate([np.zeros(-start, np.float32), samples])
-    samples = samples[: int(round(duration * AUDIO_RATE))].astype(np.float64)
-    if samples.size == 0:
+    # Decode only what the video shows: a negative offset delays the music (silence first).
+    delay = max(-float(offset), 0.0)
+    shown = max(float(duration) - delay, 1.0 / AUDIO_RATE)
+    heard = decode_audio(music, offset=max(float(offset), 0.0), duration=shown)
+    if heard.size == 0:
         raise ParameterError(f"{music}: no audio left after an offset of {offset} s")
+    samples = np.concatenate([np.zeros(int(round(delay * AUDIO_RATE)), np.float32), heard]) if delay else heard
+    samples = samples[: int(round(duration * AUDIO_RATE))].astype(np.float64)
     if ticks is not None and len(ticks):
         samples = 0.7 * samples + tick_track(samples.shape[0], ticks)
     with tempfile.TemporaryDirectory(prefix="motionkit-audio-") as folder:
