@@ -323,3 +323,105 @@ def test_audio_is_decoded_up_to_the_limit_only(tmp_path, monkeypatch):
     assert decode_audio(tmp_path / "ten.wav", offset=8.0, duration=1.0).shape == (44_100,)  # a span is fine
     with pytest.raises(ParameterError, match=r"audio file not found: .*missing\.wav"):
         load_audio(tmp_path / "missing.wav")
+
+
+# --------------------------------------------------------------------------- 6: ConvertedFolder
+
+
+def _converted_folder(root):
+    """The smallest folder ConvertedFolder opens: Mean/Std, a split list, one clip with joints and text."""
+    for name in ("new_joint_vecs", "new_joints", "texts"):
+        (root / name).mkdir(parents=True)
+    np.save(root / "Mean.npy", np.zeros(263, np.float32))
+    np.save(root / "Std.npy", np.ones(263, np.float32))
+    (root / "train.txt").write_text("a\n")
+    np.save(root / "new_joint_vecs" / "a.npy", np.zeros((30, 263), np.float32))
+    np.save(root / "new_joints" / "a.npy", np.zeros((30, 22, 3), np.float32))
+    (root / "texts" / "a.txt").write_text("a person waits#a/DET person/NOUN wait/VERB#0.0#0.0\n")
+    (root / "manifest.json").write_text('{"fps": 20}')
+    return root
+
+
+def _replace(path, make):
+    if path.is_dir() and not path.is_symlink():
+        path.rmdir()
+    elif os.path.lexists(path):
+        path.unlink()
+    make(path)
+
+
+FOLDER_CASES = {
+    "Mean.npy fifo": ("Mean.npy", os.mkfifo, r"Mean\.npy: not a regular file \(a FIFO\)"),
+    "Mean.npy /dev/zero": ("Mean.npy", lambda p: p.symlink_to("/dev/zero"), r"\(a character device\)"),
+    "Mean.npy object": ("Mean.npy", lambda p: np.save(p, np.array([None] * 263), allow_pickle=True),
+                        r"Mean\.npy: holds dtype '\|O'"),
+    "Std.npy folder": ("Std.npy", lambda p: p.mkdir(), r"Std\.npy: not a regular file \(a folder\)"),
+    "manifest latin-1": ("manifest.json", lambda p: p.write_bytes(b'{"name": "caf\xe9"}'),
+                         r"manifest\.json: not UTF-8 text \(byte 13"),
+    "manifest fps text": ("manifest.json", lambda p: p.write_text('{"fps": "60"}'),
+                          r"manifest\.json: \"fps\" must be a positive number, got '60'"),
+    "manifest fps NaN": ("manifest.json", lambda p: p.write_text('{"fps": NaN}'),
+                         r"manifest\.json: \"fps\" must be a positive number, got nan"),
+    "manifest list": ("manifest.json", lambda p: p.write_text("[20]"), r"expected a JSON object, got list"),
+}
+
+
+@pytest.mark.parametrize("case", list(FOLDER_CASES))
+def test_converted_folder_opening_errors_are_parameter_errors(tmp_path, case):
+    from motionkit.data import ConvertedFolder
+
+    name, make, message = FOLDER_CASES[case]
+    root = _converted_folder(tmp_path / "data")
+    _replace(root / name, make)
+    with pytest.raises(ParameterError, match=message):
+        ConvertedFolder(root)
+
+
+def test_converted_folder_reads_are_parameter_errors(tmp_path):
+    from numpy.lib import format as npy_format
+
+    from motionkit.data import ConvertedFolder
+
+    root = _converted_folder(tmp_path / "data")
+    folder = ConvertedFolder(root)
+    assert folder.split_ids("train") == ["a"] and folder.load_joints("a").shape == (30, 22, 3)
+    (root / "val.txt").write_bytes(b"caf\xe9\n")
+    with pytest.raises(ParameterError, match=r"val\.txt: not UTF-8 text"):
+        folder.split_ids("val")
+    (root / "texts" / "a.txt").write_bytes(b"caf\xe9#x#0#0\n")
+    with pytest.raises(ParameterError, match=r"a\.txt: not UTF-8 text"):
+        folder.load_captions("a")
+    _replace(root / "texts" / "a.txt", os.mkfifo)
+    with pytest.raises(ParameterError, match=r"a\.txt: not a regular file \(a FIFO\)"):
+        folder.load_captions("a")
+    with open(root / "new_joints" / "a.npy", "wb") as handle:  # claims 24.6 GiB, holds nothing
+        npy_format.write_array_header_1_0(handle, {"descr": "<f4", "fortran_order": False,
+                                                   "shape": (100_000_000, 22, 3)})
+    with pytest.raises(ParameterError, match=r"a\.npy: header claims shape \(100000000, 22, 3\)"):
+        folder.load_joints("a")
+    np.save(root / "new_joints" / "a.npy", np.full((30, 22, 3), np.nan, np.float32))
+    with pytest.raises(ParameterError, match=r"a\.npy contains NaN or inf values"):
+        folder.load_joints("a")
+    _replace(root / "new_joint_vecs" / "a.npy", os.mkfifo)
+    with pytest.raises(ParameterError, match=r"a\.npy: not a regular file \(a FIFO\)"):
+        folder.load_features("a")
+
+
+def test_huge_sparse_text_files_of_a_folder_are_refused_by_size(tmp_path):
+    from cli_cases import one_line_error, run_cases
+
+    root = _converted_folder(tmp_path / "data")
+    for name in ("manifest.json", "train.txt"):
+        sparse = tmp_path / f"sparse_{name}"
+        with open(sparse, "wb") as handle:
+            handle.truncate(3 << 30)  # 3 GB of NULs, no disk used
+    _replace(root / "manifest.json", lambda p: p.symlink_to(tmp_path / "sparse_manifest.json"))
+    manifest_case = ["mcm", "train", "--data", root, "--stage", "text", "--steps", "1", "--out", tmp_path / "m.pt"]
+    other = _converted_folder(tmp_path / "other")
+    _replace(other / "train.txt", lambda p: p.symlink_to(tmp_path / "sparse_train.txt"))
+    split_case = ["mcm", "train", "--data", other, "--stage", "text", "--steps", "1", "--out", tmp_path / "s.pt"]
+    manifest, split = run_cases([manifest_case, split_case], timeout=120)
+    assert one_line_error(manifest).endswith(f"manifest.json: {3 << 30} bytes, more than the limit of {64 << 20} "
+                                             "(raise it with max_bytes= or MOTIONKIT_MAX_TEXT_BYTES)")
+    assert f"train.txt: {3 << 30} bytes, more than the limit" in one_line_error(split)
+    assert manifest["peak_mb"] < 1500

@@ -13,6 +13,9 @@ from pathlib import Path
 
 from ..exceptions import ParameterError
 
+#: Largest caption file read (a HumanML3D caption file is under 2 kB).
+MAX_CAPTION_BYTES = 1 << 20
+
 
 @dataclass(frozen=True)
 class Caption:
@@ -114,11 +117,19 @@ def read_captions(path) -> list[Caption]:
     -------
     list of Caption
         In file order; blank lines are skipped.
+
+    Raises
+    ------
+    motionkit.ParameterError
+        A line that does not parse, or a file that is not a regular UTF-8 text
+        file of at most 1 MiB (:func:`motionkit.io.read_text_file`).
+    OSError
+        The file cannot be opened.
     """
+    from ..io import read_text_file
+
     path = Path(path)
-    captions = []
-    with open(path, encoding="utf-8") as handle:
-        for number, line in enumerate(handle, start=1):
-            if line.strip():
-                captions.append(parse_caption_line(line, source=f"{path}:{number}"))
-    return captions
+    text = read_text_file(path, max_bytes=MAX_CAPTION_BYTES)
+    lines = text.replace("\r\n", "\n").replace("\r", "\n").split("\n")  # what open() in text mode splits
+    return [parse_caption_line(line, source=f"{path}:{number}")
+            for number, line in enumerate(lines, start=1) if line.strip()]

@@ -16,14 +16,15 @@ Nothing here imports torch; arrays are plain numpy.
 
 from __future__ import annotations
 
-import json
+import math
+import os
 from pathlib import Path
 
 import numpy as np
 
 from ..exceptions import ParameterError
-from ..io import read_npy_header
-from ..util import valid_finite
+from ..io import load_npy, read_json_file, read_npy_header, read_text_file
+from ..util import valid_finite, valid_fps
 from .captions import Caption, read_captions
 from .normalization import N_FEATURES, _valid_stats
 
@@ -48,6 +49,30 @@ def npy_header(path: Path) -> tuple[tuple[int, ...], np.dtype]:
     except OSError as error:
         raise ParameterError(f"{path} is not a readable .npy file: {error}") from None
     return tuple(header.shape), header.dtype
+
+
+def _read(path: Path, reader):
+    """``reader(path)`` with every failure a :class:`ParameterError` naming the file.
+
+    The readers of :mod:`motionkit.io` refuse FIFOs, devices and folders by
+    kind, bound the bytes, check ``.npy`` headers before data and name the
+    first bad byte of text that is not UTF-8; a missing or unreadable file
+    (``OSError``) is said in one line too.
+    """
+    try:
+        return reader(path)
+    except OSError as error:
+        raise ParameterError(f"cannot read {path}: {error.strerror or error}") from None
+
+
+def _manifest_fps(manifest, path: Path):
+    """The manifest's ``"fps"`` entry: absent (None) or a finite positive number, nothing else."""
+    if not isinstance(manifest, dict) or "fps" not in manifest:
+        return None
+    value = manifest["fps"]
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
+        raise ParameterError(f"{path}: \"fps\" must be a positive number, got {value!r}")
+    return float(value)
 
 
 def npy_frames(path: Path) -> int | None:
@@ -114,22 +139,21 @@ class ConvertedFolder:
                 f"{self.root} has no split list: expected at least one of train.txt, val.txt, "
                 "test.txt, all.txt (bare ids, one per line)"
             )
-        mean = np.load(self.root / "Mean.npy", allow_pickle=False)
-        std = np.load(self.root / "Std.npy", allow_pickle=False)
+        mean = _read(self.root / "Mean.npy", load_npy)
+        std = _read(self.root / "Std.npy", load_npy)
         try:
             self.mean, self.std = _valid_stats(mean, std)
         except ParameterError as error:
             raise ParameterError(f"{self.root}: Mean.npy/Std.npy: {error}") from None
         manifest_path = self.root / "manifest.json"
         self.manifest = {}
-        if manifest_path.is_file():
-            try:
-                self.manifest = json.loads(manifest_path.read_text(encoding="utf-8"))
-            except json.JSONDecodeError as error:
-                raise ParameterError(f"{manifest_path} is not valid JSON: {error}") from None
-        self.fps = float(fps)
-        manifest_fps = self.manifest.get("fps") if isinstance(self.manifest, dict) else None
-        if isinstance(manifest_fps, (int, float)) and abs(float(manifest_fps) - self.fps) > 1e-6:
+        if os.path.lexists(manifest_path):
+            self.manifest = _read(manifest_path, read_json_file)
+            if not isinstance(self.manifest, dict):
+                raise ParameterError(f"{manifest_path}: expected a JSON object, got {type(self.manifest).__name__}")
+        self.fps = valid_fps(fps)
+        manifest_fps = _manifest_fps(self.manifest, manifest_path)
+        if manifest_fps is not None and abs(manifest_fps - self.fps) > 1e-6:
             raise ParameterError(
                 f"{manifest_path} says fps={manifest_fps}, but the reader was opened with fps={self.fps}"
             )
@@ -160,11 +184,11 @@ class ConvertedFolder:
             Bare ids; blank lines are ignored, duplicates are refused.
         """
         path = self.root / f"{split}.txt"
-        if not path.is_file():
+        if not os.path.lexists(path):
             raise ParameterError(
                 f"split list {path} not found; available splits: {self.available_splits()}"
             )
-        ids = [line.strip() for line in path.read_text(encoding="utf-8").splitlines() if line.strip()]
+        ids = [line.strip() for line in _read(path, read_text_file).splitlines() if line.strip()]
         for clip_id in ids:
             if "/" in clip_id or clip_id.endswith(".npy"):
                 raise ParameterError(
@@ -206,7 +230,7 @@ class ConvertedFolder:
     def features_shape(self, clip_id: str) -> tuple[int, ...]:
         """Shape of ``new_joint_vecs/{id}.npy`` (header only), checked to be (T, 263)."""
         path = self.features_path(clip_id)
-        if not path.is_file():
+        if not os.path.lexists(path):
             raise ParameterError(f"features of clip {clip_id!r} not found: {path}")
         shape, dtype = npy_header(path)
         if len(shape) != 2 or shape[1] != N_FEATURES or shape[0] < 1:
@@ -218,7 +242,7 @@ class ConvertedFolder:
     def audio_shape(self, clip_id: str) -> tuple[int, ...]:
         """Shape of ``audio_features/{id}.npy`` (header only), checked to be (T, A)."""
         path = self.audio_path(clip_id)
-        if not path.is_file():
+        if not os.path.lexists(path):
             raise ParameterError(f"audio features of clip {clip_id!r} not found: {path}")
         shape, dtype = npy_header(path)
         if len(shape) != 2 or shape[0] < 1 or shape[1] < 1:
@@ -231,30 +255,31 @@ class ConvertedFolder:
     def load_features(self, clip_id: str) -> np.ndarray:
         """Raw (un-normalised) features of a clip, shape (T, 263), float32."""
         self.features_shape(clip_id)
-        features = np.load(self.features_path(clip_id), allow_pickle=False).astype(np.float32, copy=False)
+        features = _read(self.features_path(clip_id), load_npy).astype(np.float32, copy=False)
         valid_finite(features, str(self.features_path(clip_id)))
         return features
 
     def load_joints(self, clip_id: str) -> np.ndarray:
         """Joint positions of a clip, shape (T, 22, 3), metres, float32."""
         path = self.joints_path(clip_id)
-        if not path.is_file():
+        if not os.path.lexists(path):
             raise ParameterError(f"joints of clip {clip_id!r} not found: {path}")
-        joints = np.load(path, allow_pickle=False)
-        if joints.ndim != 3 or joints.shape[1:] != (22, 3):
+        joints = _read(path, load_npy)  # header checked before the data is read
+        if joints.ndim != 3 or joints.shape[1:] != (22, 3) or joints.shape[0] < 1:
             raise ParameterError(f"{path} must have shape (T, 22, 3), got {joints.shape}")
+        valid_finite(joints, str(path))
         return joints.astype(np.float32, copy=False)
 
     def load_audio(self, clip_id: str) -> np.ndarray:
         """Audio-feature rows of a clip, shape (T, A), float32, one row per feature frame."""
         self.audio_shape(clip_id)
-        audio = np.load(self.audio_path(clip_id), allow_pickle=False).astype(np.float32, copy=False)
+        audio = _read(self.audio_path(clip_id), load_npy).astype(np.float32, copy=False)
         valid_finite(audio, str(self.audio_path(clip_id)))
         return audio
 
     def load_captions(self, clip_id: str) -> list[Caption]:
         """Captions of a clip (``texts/{id}.txt``); raises when the file is missing."""
         path = self.text_path(clip_id)
-        if not path.is_file():
+        if not os.path.lexists(path):
             raise ParameterError(f"captions of clip {clip_id!r} not found: {path}")
-        return read_captions(path)
+        return _read(path, read_captions)
