@@ -11,6 +11,7 @@ result layout through :func:`motionkit.report.render`.
 from __future__ import annotations
 
 import contextlib
+import os
 import sys
 from pathlib import Path
 
@@ -20,6 +21,9 @@ from motionkit.evaluation.dance_metrics import DANCE_METRICS
 from motionkit.evaluation.dance_protocol import PROTOCOLS
 from motionkit.report import render
 
+from .options import POSITIVE
+from .output_paths import checked_output
+
 #: Derived from the registry: a new dance metric needs no edit here.
 DANCE_CHOICES = (*DANCE_METRICS, "all")
 T2M_CHOICES = ("r_precision", "matching_score", "fid", "diversity", "multimodality", "t2m")
@@ -28,7 +32,7 @@ T2M_CHOICES = ("r_precision", "matching_score", "fid", "diversity", "multimodali
 def _t2m(embeddings, metrics, seed, replications) -> dict:
     if embeddings is None:
         raise click.ClickException("text-to-motion metrics need --embeddings FILE.npz (cached evaluator embeddings)")
-    if not Path(embeddings).is_file():
+    if not os.path.lexists(embeddings):  # anything else is named by the reader (a FIFO is not "not found")
         raise click.ClickException(f"embeddings file not found: {embeddings}")
     from motionkit.evaluation.t2m import evaluate_embeddings
 
@@ -85,7 +89,7 @@ def _dance(metrics, pred, gt, music, fps, protocol, input_kind, gt_split) -> dic
 @click.option(
     "--music", type=click.Path(file_okay=False), help="Folder of .wav music or 60-FPS beat files (.npy/.txt)."
 )
-@click.option("--fps", type=float, default=20.0, show_default=True, help="Frame rate of the predictions.")
+@click.option("--fps", type=POSITIVE, default=20.0, show_default=True, help="Frame rate of the predictions.")
 @click.option(
     "--protocol",
     type=click.Choice(PROTOCOLS),
@@ -118,9 +122,11 @@ def _dance(metrics, pred, gt, music, fps, protocol, input_kind, gt_split) -> dic
 )
 @click.option("--format", "fmt", type=click.Choice(["table", "json", "csv", "html"]), default="table", show_default=True,
               help="html: a self-contained report with plots, written to --out.")
-@click.option("--out", type=click.Path(dir_okay=False), help="File for --format html.")
+@click.option("--out", type=click.Path(dir_okay=False),
+              help="Write the result (any --format) to this file instead of stdout; required for html.")
+@click.option("--overwrite", is_flag=True, help="Replace --out if it exists.")
 def eval_command(metrics, pred, gt, music, fps, protocol, input_kind, gt_split, embeddings, seed, replications, fmt,
-                 out):
+                 out, overwrite):
     """Score generated motion: AIST++ dance metrics or text-to-motion metrics.
 
     \b
@@ -129,6 +135,8 @@ def eval_command(metrics, pred, gt, music, fps, protocol, input_kind, gt_split, 
     """
     if fmt == "html" and out is None:
         raise click.ClickException("--format html writes a file: give --out report.html")
+    if out is not None:
+        out = checked_output(out, overwrite=overwrite)  # before the (long) scoring
     chosen = list(metrics)
     t2m_chosen = [m for m in chosen if m in T2M_CHOICES]
     dance_chosen = [m for m in chosen if m in DANCE_CHOICES]
@@ -148,6 +156,12 @@ def eval_command(metrics, pred, gt, music, fps, protocol, input_kind, gt_split, 
         write_html_report(out, result, pred_dir=pred, music_dir=music, fps=fps, protocol=protocol,
                           input_kind=input_kind)
         return click.echo(f"wrote {out}", err=True)
-    click.echo(render(result, fmt))
+    if out is not None:
+        from motionkit.io import save_text
+
+        save_text(out, render(result, fmt).rstrip("\n") + "\n")
+        click.echo(f"wrote {out}", err=True)
+    else:
+        click.echo(render(result, fmt))
     if result.get("info", {}).get("static_predictions"):  # also on the terminal, not only in info
         click.echo(f"warning: {result['info']['static_predictions']}", err=True)

@@ -2,25 +2,23 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import click
 
 from .options import FINITE, POSITIVE
+from .output_paths import checked_output
 
 VIEW_CHOICES = ("iso", "front", "back", "left", "right", "top")
 
 
 def output_path(out: str, inputs, overwrite: bool) -> Path:
-    """The output file, refused when it exists (without --overwrite) or is one of the inputs."""
+    """The output file (:func:`~motionkit_cli.output_paths.checked_output`), never one of the inputs."""
     path = Path(out)
-    if path.is_symlink():
-        raise click.ClickException(f"{path} is a symbolic link; refusing to write through it")
-    if any(Path(i).resolve() == path.resolve() for i in inputs):
+    if not path.is_symlink() and any(Path(i).resolve() == path.resolve() for i in inputs):
         raise click.ClickException(f"output {path} is also an input; inputs are never overwritten")
-    if path.exists() and not overwrite:
-        raise click.ClickException(f"{path} exists; pass --overwrite to replace it")
-    return path
+    return checked_output(path, overwrite=overwrite)
 
 
 def input_files(inputs, ids) -> list[Path]:
@@ -33,7 +31,7 @@ def input_files(inputs, ids) -> list[Path]:
                 raise click.ClickException(f"{item} is a folder: name the clips to draw with --id")
             for clip in ids:
                 candidates = [item / sub / f"{clip}.npy" for sub in ("new_joint_vecs", "new_joints")]
-                found = next((c for c in candidates if c.is_file()), None)
+                found = next((c for c in candidates if os.path.lexists(c)), None)  # the reader names a FIFO
                 if found is None:
                     raise click.ClickException(f"no {clip}.npy in {item}/new_joint_vecs or {item}/new_joints")
                 files.append(found)

@@ -34,7 +34,7 @@ def test_render_a_converted_clip_with_its_caption(converted, tmp_path):
     assert result.exit_code == 0, result.output
     assert probe(out)[0] == 30
     again = invoke("render", converted, "--id", "012314", "-o", out)
-    assert again.exit_code == 1 and "pass --overwrite" in again.output
+    assert again.exit_code == 1 and "exists (use --overwrite to replace it)" in again.output
 
 
 def test_caption_from_texts_is_the_panel_title(converted):
