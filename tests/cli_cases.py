@@ -66,16 +66,19 @@ def _run_one(argv: list, timeout: int) -> dict:
     return {"argv": argv, "status": status, "stdout": out.getvalue(), "stderr": err.getvalue(), "peak_mb": peak}
 
 
-def _limit_memory(limit: int):
+def _limits(memory: int, file_size):
     def apply():
-        resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
+        resource.setrlimit(resource.RLIMIT_AS, (memory, memory))
+        if file_size is not None:  # writes past it fail with EFBIG, as on a full disk (Python ignores SIGXFSZ)
+            resource.setrlimit(resource.RLIMIT_FSIZE, (file_size, file_size))
 
     return apply
 
 
-def run_cases(cases, *, timeout: int = 60, memory_limit: int = MEMORY_LIMIT, env=None) -> list:
+def run_cases(cases, *, timeout: int = 60, memory_limit: int = MEMORY_LIMIT, file_size_limit=None, env=None) -> list:
     """Run ``cases`` (lists of str: ``["motionkit", "render", ...]``) in one limited subprocess.
 
+    ``file_size_limit`` (bytes) makes every larger write fail as a full disk does.
     Returns one dict per case: ``status`` (exit status, ``"timeout"`` or
     ``"crash"``), ``stdout``, ``stderr``, ``peak_mb`` (the process's peak RSS
     so far, MiB).
@@ -85,7 +88,7 @@ def run_cases(cases, *, timeout: int = 60, memory_limit: int = MEMORY_LIMIT, env
     request = json.dumps({"cases": [[str(part) for part in case] for case in cases], "timeout": timeout})
     completed = subprocess.run(
         [sys.executable, __file__], input=request, capture_output=True, text=True, env=environment,
-        timeout=timeout * len(cases) + 120, preexec_fn=_limit_memory(memory_limit),
+        timeout=timeout * len(cases) + 120, preexec_fn=_limits(memory_limit, file_size_limit),
     )
     if completed.returncode != 0:
         raise AssertionError(f"the case runner died ({completed.returncode}): {completed.stderr[-3000:]}")

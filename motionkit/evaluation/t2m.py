@@ -24,7 +24,6 @@ Only the arrays the requested metrics need must be present.
 from __future__ import annotations
 
 import os
-import zipfile
 from collections.abc import Mapping
 
 import numpy as np
@@ -66,17 +65,20 @@ def _read_arrays(path_or_mapping) -> tuple[dict, str]:
             f"expected a path to an .npz file or a mapping of arrays, got {type(path_or_mapping).__name__}"
         )
     path = os.fspath(path_or_mapping)
-    if not os.path.isfile(path):
+    if not os.path.lexists(path):
         raise ParameterError(f"embedding file not found: {path!r}")
-    if not zipfile.is_zipfile(path):
-        raise ParameterError(
-            f"{path!r} is not an .npz archive; expected numpy.savez(..., text=, motion=, gt_motion=[, mm_motion=])"
-        )
-    try:
-        with np.load(path, allow_pickle=False) as archive:
+    from ..io import InputFileError, load_npz
+
+    try:  # a regular file; members' headers checked (numeric, frame and byte limits) before data
+        with load_npz(path) as archive:
             return {key: archive[key] for key in archive.files}, path
-    except (OSError, ValueError, zipfile.BadZipFile) as error:
-        raise ParameterError(f"could not read the arrays of {path!r}: {error}") from None
+    except InputFileError as error:
+        if "not a valid .npz archive" in str(error):
+            raise ParameterError(f"{path!r} is not an .npz archive; expected numpy.savez(..., text=, motion=, "
+                                 "gt_motion=[, mm_motion=])") from None
+        raise
+    except OSError as error:
+        raise ParameterError(f"could not read the arrays of {path!r}: {error.strerror or error}") from None
 
 
 def _numeric(arrays: dict, key: str, ndim: int, shape_text: str) -> np.ndarray:

@@ -46,8 +46,12 @@ FOOT_CONTACT_CHANNELS = 4
 
 def _load_stats(value, name: str) -> np.ndarray:
     if isinstance(value, (str, os.PathLike)):
+        from ..io import InputFileError, load_npy
+
         try:
-            value = np.load(value, allow_pickle=False)
+            value = load_npy(value)  # a regular file, header checked before data
+        except InputFileError:
+            raise
         except (OSError, ValueError) as error:
             raise ParameterError(f"could not read {name} from {os.fspath(value)!r}: {error}") from None
     array = np.asarray(value, dtype=np.float64)
@@ -277,12 +281,17 @@ def _state_dicts(checkpoint, torch) -> Mapping:
                 "(checkpoints/t2m/text_mot_match/model/finest.tar)"
             )
         path = candidate
-    if not os.path.isfile(path):
+    if not os.path.lexists(path):
         raise ParameterError(f"evaluator checkpoint not found: {path!r}")
+    from ..io import InputFileError, open_regular_file
+
     try:
-        # weights_only: the file holds tensors, numbers and optimiser states;
-        # nothing in it needs arbitrary unpickling.
-        return torch.load(path, map_location="cpu", weights_only=True)
+        # weights_only: the file holds tensors, numbers and optimiser states; nothing in it
+        # needs arbitrary unpickling.  A regular file within the byte limit (a FIFO cannot hang it).
+        with open_regular_file(path) as handle:
+            return torch.load(handle, map_location="cpu", weights_only=True)
+    except InputFileError:
+        raise
     except Exception as error:  # torch raises several types for unreadable files
         raise ParameterError(f"could not read the evaluator checkpoint {path!r}: {error}") from None
 

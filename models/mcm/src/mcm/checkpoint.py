@@ -19,18 +19,19 @@ loads with ``weights_only=True``):
 
 from __future__ import annotations
 
+import io
 import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import torch
 from motionkit import ParameterError
+from motionkit.io import atomic_write, open_regular_file
 
 from .config import MCMConfig
 from .diffusion import GaussianDiffusion
-from .model import MCM, CONTROL_PREFIXES
+from .model import MCM, CONTROL_PREFIXES, new_model
 from .text import TextEncoder, get_text_encoder
 
 FORMAT = "mcm-checkpoint/1"
@@ -87,31 +88,93 @@ def save_checkpoint(
         "training_state": training_state,
         **_versions(),
     }
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    try:
-        torch.save(payload, tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    buffer = io.BytesIO()
+    torch.save(payload, buffer)
+    # motionkit's atomic writer: temporary file + fsync + rename, and a full disk (or any
+    # write error) is one OutputFileError line naming the file, not a traceback.
+    atomic_write(path, lambda handle: handle.write(buffer.getbuffer()))
     return path
 
 
 def read_checkpoint(path) -> dict:
-    """Load a checkpoint dict (tensors on the CPU); refuses other files."""
+    """Load a checkpoint dict (tensors on the CPU); refuses other files.
+
+    The file must be a regular file within ``MOTIONKIT_MAX_INPUT_BYTES``
+    (:func:`motionkit.io.open_regular_file`: a FIFO cannot hang the load);
+    it is unpickled with ``weights_only=True`` and its entries are checked
+    (:func:`checked_payload`).
+
+    Raises
+    ------
+    FileNotFoundError
+        No such file.
+    motionkit.ParameterError
+        Anything else: a special file, over the limit, not a torch archive,
+        not an MCM checkpoint, entries of the wrong type.
+    """
     path = Path(path)
-    if not path.is_file():
+    if not os.path.lexists(path):
         raise FileNotFoundError(f"checkpoint {path} not found")
     try:
-        payload = torch.load(path, map_location="cpu", weights_only=True)
+        with open_regular_file(path) as handle:
+            payload = torch.load(handle, map_location="cpu", weights_only=True)
+    except (ParameterError, FileNotFoundError):
+        raise
     except Exception as error:  # truncated file, not a torch archive, unsafe pickle, ...
         raise ParameterError(f"{path} is not a readable MCM checkpoint ({type(error).__name__})") from error
     if not isinstance(payload, dict) or payload.get("format") != FORMAT:
         raise ParameterError(f"{path} is not an MCM checkpoint (expected format {FORMAT!r})")
+    return checked_payload(payload, path)
+
+
+def _is_int(value) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool)
+
+
+def checked_payload(payload: dict, path) -> dict:
+    """``payload`` if its entries have the types :func:`save_checkpoint` writes, else a one-line error.
+
+    A checkpoint is an input like any other: ``weights_only`` keeps code out,
+    this keeps an ``AttributeError`` deep in the training loop out.
+    """
+    def bad(what: str):
+        raise ParameterError(f"{path} is not a valid MCM checkpoint: {what}")
+
+    if payload.get("stage") not in ("text", "control"):
+        bad(f"stage {payload.get('stage')!r}")
+    if not isinstance(payload.get("config"), dict):
+        bad("config is not a dict")
+    state = payload.get("state_dict")
+    if not isinstance(state, dict) or not all(isinstance(k, str) and isinstance(v, torch.Tensor) for k, v in state.items()):
+        bad("state_dict is not a dict of tensors")
+    if not _is_int(payload.get("text_dim")) or payload["text_dim"] < 1:
+        bad(f"text_dim {payload.get('text_dim')!r}")
+    if payload.get("audio_dim") is not None and (not _is_int(payload["audio_dim"]) or payload["audio_dim"] < 1):
+        bad(f"audio_dim {payload.get('audio_dim')!r}")
+    encoder = payload.get("text_encoder")
+    if not isinstance(encoder, dict) or not isinstance(encoder.get("name"), str):
+        bad("text_encoder is not a description with a name")
+    for name in ("mean", "std"):
+        value = payload.get(name)
+        if not isinstance(value, torch.Tensor) or value.ndim != 1 or not bool(torch.isfinite(value).all()):
+            bad(f"{name} is not a finite vector")
+    for name in ("audio_mean", "audio_std"):
+        if payload.get(name) is not None and not isinstance(payload[name], torch.Tensor):
+            bad(f"{name} is not a tensor")
+    _check_training_state(payload.get("training_state"), bad)
     return payload
+
+
+def _check_training_state(state, bad) -> None:
+    if state is None:
+        return
+    if not isinstance(state, dict) or not isinstance(state.get("optimizer"), dict):
+        bad("training_state is not a dict with an optimizer state")
+    if not _is_int(state.get("step")) or state["step"] < 0 or not _is_int(state.get("seed")) or state["seed"] < 0:
+        bad(f"training_state step / seed {state.get('step')!r} / {state.get('seed')!r}")
+    losses = state.get("losses", [])
+    if not isinstance(losses, list) or not all(isinstance(v, (int, float)) for v in losses):
+        bad("training_state losses is not a list of numbers")
 
 
 @dataclass
@@ -139,9 +202,13 @@ def build_model(payload: dict, *, with_control: bool | None = None) -> MCM:
     audio_dim = payload.get("audio_dim")
     if with_control is False:
         audio_dim = None
-    model = MCM(config, text_dim=int(payload["text_dim"]), audio_dim=audio_dim)
+    model = new_model(config, text_dim=int(payload["text_dim"]), audio_dim=audio_dim)
     state = payload["state_dict"]
-    missing, unexpected = model.load_state_dict(state, strict=False)
+    try:
+        missing, unexpected = model.load_state_dict(state, strict=False)
+    except RuntimeError as error:  # "size mismatch for ...": weights of another config
+        detail = " ".join(str(error).split())
+        raise ValueError(f"checkpoint weights do not fit its config ({detail[:300]})") from None
     missing_main = [key for key in missing if not key.startswith(CONTROL_PREFIXES)]
     if missing_main or unexpected:
         raise ValueError(f"checkpoint does not match the model: missing {missing_main}, unexpected {unexpected}")

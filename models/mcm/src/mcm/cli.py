@@ -6,14 +6,27 @@ from pathlib import Path
 
 import click
 
-from motionkit_cli.entry import run_entry_point
+from motionkit_cli.entry import MotionkitGroup, run_entry_point
+from motionkit_cli.options import FINITE
+from motionkit_cli.output_paths import checked_output, checked_output_folder
+
+#: Counts on the command line: 0 or less is a usage error (exit 2), not silently "the config's".
+_COUNT = click.IntRange(min=1)
 
 
 def _echo(message: str) -> None:
     click.echo(message, err=True)
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+def _frames_option(ctx, param, value):
+    from motionkit.io import max_input_frames
+
+    if value is not None and value > max_input_frames():
+        raise click.BadParameter(f"{value} is more than the frame limit {max_input_frames()} (MOTIONKIT_MAX_FRAMES)")
+    return value
+
+
+@click.group(cls=MotionkitGroup, context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(package_name="motionkit-mcm", prog_name="mcm")
 def cli() -> None:
     """MCM text-to-motion and audio-controlled motion on motionkit's converted folders."""
@@ -25,21 +38,23 @@ def cli() -> None:
 @click.option("--config", "config_name", default="tiny", show_default=True, help="Preset (tiny, paper) or a .json file.")
 @click.option("--init", "init_checkpoint", type=click.Path(exists=True, dir_okay=False), help="Text-stage checkpoint the control stage starts from.")
 @click.option("--out", "out_path", type=click.Path(dir_okay=False), help="Checkpoint to write [default: mcm_<stage>.pt].")
-@click.option("--steps", type=int, help="Optimiser steps [default: the config's].")
-@click.option("--batch-size", type=int, help="Batch size [default: the config's].")
+@click.option("--overwrite", is_flag=True, help="Replace --out (and its log) if they exist; --resume continues in place.")
+@click.option("--steps", type=_COUNT, help="Optimiser steps [default: the config's].")
+@click.option("--batch-size", type=_COUNT, help="Batch size [default: the config's].")
 @click.option("--text-encoder", type=click.Choice(["minilm", "clip", "hashing"]), help="Override the config's text encoder (text stage).")
 @click.option("--clip-weights", help="open-clip weights (file or cached tag) for --text-encoder clip.")
 @click.option("--device", default="cpu", show_default=True)
-@click.option("--seed", type=int, help="Seed [default: the config's].")
+@click.option("--seed", type=click.IntRange(min=0), help="Seed [default: the config's].")
 @click.option("--allow-missing-text", is_flag=True, help="Clips without texts/{id}.txt get an empty caption.")
 @click.option("--single-branch", is_flag=True, help="Control stage ablation: train the main branch with the audio projection at its input, no control branch.")
 @click.option("--precision", type=click.Choice(["fp32", "bf16", "fp16"]), help="Autocast precision [default: the config's].")
-@click.option("--grad-accum", type=int, help="Micro-batches per optimiser step (the batch size stays the global batch).")
-@click.option("--save-every", type=int, help="Write the checkpoint every N steps [default: the config's].")
+@click.option("--grad-accum", type=_COUNT, help="Micro-batches per optimiser step (the batch size stays the global batch).")
+@click.option("--save-every", type=click.IntRange(min=0), help="Write the checkpoint every N steps, 0: at the end only [default: the config's].")
 @click.option("--resume", type=click.Path(exists=True, dir_okay=False), help="Continue a run from its checkpoint (weights, optimiser, data order); --steps is the total.")
 @click.option("--log", "log_path", type=click.Path(dir_okay=False), help="JSON-lines training log [default: OUT with .jsonl].")
-def train_command(data_dir, stage, config_name, init_checkpoint, out_path, steps, batch_size, text_encoder, clip_weights,
-                  device, seed, allow_missing_text, single_branch, precision, grad_accum, save_every, resume, log_path):
+def train_command(data_dir, stage, config_name, init_checkpoint, out_path, overwrite, steps, batch_size, text_encoder,
+                  clip_weights, device, seed, allow_missing_text, single_branch, precision, grad_accum, save_every,
+                  resume, log_path):
     """Train one stage and write a checkpoint.
 
     Several GPUs: `torchrun --nproc_per_node N -m mcm.cli train ...` (DDP; the
@@ -53,12 +68,13 @@ def train_command(data_dir, stage, config_name, init_checkpoint, out_path, steps
         config = load_config(config_name)
     except ValueError as error:
         raise click.ClickException(str(error)) from None
-    if text_encoder:
-        config = config.replace(text_encoder=text_encoder)
-    if batch_size:
-        config = config.replace(batch_size_text=batch_size, batch_size_control=batch_size)
-    changes = {"precision": precision, "grad_accum": grad_accum, "save_every": save_every}
-    config = config.replace(**{key: value for key, value in changes.items() if value is not None})
+    out_path, log_path = _train_outputs(stage, out_path, log_path, resume, overwrite)
+    changes = {"precision": precision, "grad_accum": grad_accum, "save_every": save_every, "text_encoder": text_encoder,
+               "batch_size_text": batch_size, "batch_size_control": batch_size}
+    try:
+        config = config.replace(**{key: value for key, value in changes.items() if value is not None})
+    except ValueError as error:
+        raise click.ClickException(str(error)) from None
     if single_branch:
         if stage != "control":
             raise click.ClickException("--single-branch is a control-stage option")
@@ -68,7 +84,6 @@ def train_command(data_dir, stage, config_name, init_checkpoint, out_path, steps
     encoder = None
     if stage == "text" and config.text_encoder == "clip":
         encoder = get_text_encoder("clip", pretrained=clip_weights, device=device)
-    out_path = Path(out_path or f"mcm_{stage}.pt")
     try:
         result = train(
             data_dir,
@@ -83,7 +98,7 @@ def train_command(data_dir, stage, config_name, init_checkpoint, out_path, steps
             log=_echo,
             allow_missing_text=allow_missing_text,
             resume=resume,
-            log_path=log_path or out_path.with_suffix(".jsonl"),
+            log_path=log_path,
         )
     except (ValueError, ImportError, FileNotFoundError) as error:
         raise click.ClickException(str(error)) from None
@@ -93,26 +108,44 @@ def train_command(data_dir, stage, config_name, init_checkpoint, out_path, steps
     _echo(f"wrote {result.checkpoint} ({len(result.losses)} steps, loss {first:.4f} -> {last:.4f})")
 
 
+def _train_outputs(stage, out_path, log_path, resume, overwrite):
+    """The checkpoint and log paths of ``mcm train`` under the one output rule.
+
+    ``--resume X --out X`` continues a run in its own files (the log is
+    appended); otherwise existing files need ``--overwrite`` (the old log is
+    then started afresh), and symbolic links are never written through.
+    """
+    out_path = Path(out_path or f"mcm_{stage}.pt")
+    log_path = Path(log_path) if log_path else out_path.with_suffix(".jsonl")
+    in_place = resume is not None and out_path.exists() and out_path.resolve() == Path(resume).resolve()
+    checked_output(out_path, overwrite=overwrite or in_place)
+    checked_output(log_path, overwrite=overwrite or resume is not None)
+    if overwrite and resume is None and log_path.exists():
+        log_path.unlink()
+    return out_path, log_path
+
+
 @cli.command("sample")
 @click.option("--checkpoint", required=True, type=click.Path(exists=True, dir_okay=False))
 @click.option("--text", "texts", multiple=True, required=True, help="Caption; repeat for several.")
 @click.option("--audio", type=click.Path(exists=True, dir_okay=False), help="Audio: FILE.wav (motionkit's 35-d recipe) or FEATS.npy (T, A) rows at 20 FPS.")
-@click.option("--frames", type=int, help="Frames at 20 FPS, any length [default: the whole audio, else the config's max_frames].")
-@click.option("--window", type=int, help="Frames per window of long samples [default and max: the config's max_frames].")
-@click.option("--overlap", type=int, help="Frames shared by consecutive windows, in-painted at every step [default: window // 2].")
+@click.option("--frames", type=_COUNT, callback=_frames_option, help="Frames at 20 FPS, any length [default: the whole audio, else the config's max_frames].")
+@click.option("--window", type=_COUNT, help="Frames per window of long samples [default and max: the config's max_frames].")
+@click.option("--overlap", type=click.IntRange(min=0), help="Frames shared by consecutive windows, in-painted at every step [default: window // 2].")
 @click.option("--blend", type=click.Choice(["copy", "linear"]), default="copy", show_default=True, help="In-painting of the overlap: EDGE's copy, or a linear fade-out of the previous window.")
-@click.option("--num-samples", default=1, show_default=True, help="Motions per caption.")
+@click.option("--num-samples", type=_COUNT, default=1, show_default=True, help="Motions per caption.")
 @click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False))
+@click.option("--overwrite", is_flag=True, help="Replace OUT/samples.json and sample files of the same names.")
 @click.option("--sampler", type=click.Choice(["ddpm", "ddim"]), help="[default: the config's]")
-@click.option("--steps", type=int, help="DDIM steps [default: the config's].")
-@click.option("--guidance-text", type=float, help="Classifier-free guidance on text (1 = off).")
-@click.option("--guidance-audio", type=float, help="Classifier-free guidance on audio (1 = off).")
-@click.option("--seed", default=0, show_default=True)
+@click.option("--steps", type=_COUNT, help="DDIM steps [default: the config's].")
+@click.option("--guidance-text", type=FINITE, help="Classifier-free guidance on text (1 = off).")
+@click.option("--guidance-audio", type=FINITE, help="Classifier-free guidance on audio (1 = off).")
+@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True)
 @click.option("--device", default="cpu", show_default=True)
 @click.option("--clip-weights", help="open-clip weights for a checkpoint trained with CLIP.")
 @click.option("--name", help="File stem [default: the audio file's stem, else 'sample'].")
-def sample_command(checkpoint, texts, audio, frames, window, overlap, blend, num_samples, out_dir, sampler, steps,
-                   guidance_text, guidance_audio, seed, device, clip_weights, name):
+def sample_command(checkpoint, texts, audio, frames, window, overlap, blend, num_samples, out_dir, overwrite, sampler,
+                   steps, guidance_text, guidance_audio, seed, device, clip_weights, name):
     """Sample motions: OUT/NAME.npy (one motion) or OUT/NAME_000.npy ... (T, 263) raw features, and OUT/samples.json.
 
     With audio, NAME defaults to the audio file's stem, so that an AIST++ clip or
@@ -128,6 +161,11 @@ def sample_command(checkpoint, texts, audio, frames, window, overlap, blend, num
     from .sample import generate, load_audio_rows
 
     options = {"pretrained": clip_weights} if clip_weights else {}
+    out_dir = Path(out_dir)
+    stem = name or (Path(audio).stem if audio else "sample")
+    count = len(texts) * num_samples
+    clips = [stem] if count == 1 else [f"{stem}_{index:03d}" for index in range(count)]
+    checked_output_folder(out_dir, [f"{clip}.npy" for clip in clips] + ["samples.json"], overwrite=overwrite)
     try:
         loaded = load_checkpoint(checkpoint, device=device, **options)
         audio_rows = load_audio_rows(audio) if audio else None
@@ -146,11 +184,8 @@ def sample_command(checkpoint, texts, audio, frames, window, overlap, blend, num
         raise click.ClickException(str(error)) from None
     if not np.all(np.isfinite(motions)):
         raise click.ClickException("sampling produced non-finite values")
-    out_dir = Path(out_dir)
-    stem = name or (Path(audio).stem if audio else "sample")
     records = []
-    for index, (caption, motion) in enumerate(zip(captions, motions)):
-        clip = stem if len(captions) == 1 else f"{stem}_{index:03d}"
+    for clip, caption, motion in zip(clips, captions, motions):
         save_npy(out_dir / f"{clip}.npy", motion)
         records.append({"id": clip, "file": f"{clip}.npy", "caption": caption, "frames": int(motion.shape[0])})
     save_json(
@@ -183,27 +218,30 @@ def eval_group() -> None:
 @click.option("--checkpoint", type=click.Path(exists=True, dir_okay=False), help="Control (or text) checkpoint.")
 @click.option("--ground-truth", is_flag=True, help="Score the clips' own features instead of a model (the protocol's floor).")
 @click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False), help="Samples and eval_aist.json go here.")
+@click.option("--overwrite", is_flag=True, help="Replace the eval_aist.json, rep_NN/ and reference_joints60/ of an earlier run in OUT.")
 @click.option("--split", "splits", multiple=True, default=("val", "test"), show_default=True, help="Split list(s) to evaluate; repeat.")
 @click.option("--music", "music_dir", type=click.Path(exists=True, file_okay=False), help="AIST++ music folder (mBR0.wav ...), for BAS.")
 @click.option("--caption", help="One caption for every clip [default: each clip's first texts/ caption].")
 @click.option("--reference", type=click.Choice(["hml263", "joints60"]), default="hml263", show_default=True, help="Bank: the clips' features decoded like the samples, or the 60-FPS capture joints.")
 @click.option("--bank", type=click.Choice(["all", "evaluated"]), default="all", show_default=True, help="Bank clips: every clip of the folder (Bailando) or the evaluated clips only.")
-@click.option("--replications", default=1, show_default=True, type=int)
-@click.option("--seed", default=0, show_default=True, type=int)
-@click.option("--window", type=int, help="Frames per window [default: the config's max_frames].")
-@click.option("--overlap", type=int, help="Frames shared by consecutive windows [default: window // 2].")
-@click.option("--steps", type=int, help="DDIM steps [default: the config's].")
-@click.option("--guidance-text", type=float)
-@click.option("--guidance-audio", type=float)
+@click.option("--replications", default=1, show_default=True, type=_COUNT)
+@click.option("--seed", default=0, show_default=True, type=click.IntRange(min=0))
+@click.option("--window", type=_COUNT, help="Frames per window [default: the config's max_frames].")
+@click.option("--overlap", type=click.IntRange(min=0), help="Frames shared by consecutive windows [default: window // 2].")
+@click.option("--steps", type=_COUNT, help="DDIM steps [default: the config's].")
+@click.option("--guidance-text", type=FINITE)
+@click.option("--guidance-audio", type=FINITE)
 @click.option("--device", default="cpu", show_default=True)
-def eval_aist_command(data_dir, checkpoint, ground_truth, out_dir, splits, music_dir, caption, reference, bank, replications,
-                      seed, window, overlap, steps, guidance_text, guidance_audio, device):
+def eval_aist_command(data_dir, checkpoint, ground_truth, out_dir, overwrite, splits, music_dir, caption, reference, bank,
+                      replications, seed, window, overlap, steps, guidance_text, guidance_audio, device):
     """Full-length dances for every clip of the splits, scored with FID_k/FID_g/Div_k/Div_g/BAS (Bailando)."""
     from . import __version__
     from .eval_aist import checkpoint_sampler, ground_truth_sampler, run_eval_aist
 
     if bool(checkpoint) == bool(ground_truth):
         raise click.ClickException("give exactly one of --checkpoint and --ground-truth")
+    written = ["eval_aist.json", "reference_joints60", *(f"rep_{index:02d}" for index in range(replications))]
+    checked_output_folder(out_dir, written, overwrite=overwrite)
     provenance = {"mcm_version": __version__, "command": "mcm eval aist"}
     try:
         if ground_truth:
@@ -234,18 +272,19 @@ def eval_aist_command(data_dir, checkpoint, ground_truth, out_dir, splits, music
 @click.option("--checkpoint", required=True, type=click.Path(exists=True, dir_okay=False))
 @click.option("--evaluator", required=True, type=click.Path(exists=True), help="T2M evaluator: text_mot_match/model/finest.tar (or its checkpoints/t2m folder).")
 @click.option("--evaluator-meta", required=True, type=click.Path(exists=True, file_okay=False), help="Folder with the evaluator's mean.npy / std.npy (Comp_v6_KLD01/meta).")
-@click.option("--glove", required=True, type=click.Path(exists=True, file_okay=False), help="Folder with our_vab_data.npy / _words.pkl / _idx.pkl (official download only: pickles).")
+@click.option("--glove", required=True, type=click.Path(exists=True, file_okay=False), help="Folder with our_vab_data.npy / _words.pkl / _idx.pkl (read with a restricted unpickler: a list of words and a word index only).")
 @click.option("--out", "out_path", required=True, type=click.Path(dir_okay=False), help="Report JSON.")
+@click.option("--overwrite", is_flag=True, help="Replace --out if it exists.")
 @click.option("--split", default="test", show_default=True)
-@click.option("--replications", default=20, show_default=True, type=int)
-@click.option("--seed", default=0, show_default=True, type=int)
-@click.option("--mm-captions", default=0, show_default=True, type=int, help="MultiModality captions (protocol: 100); 0 leaves it out.")
-@click.option("--mm-repeats", default=30, show_default=True, type=int, help="Generations per MultiModality caption.")
-@click.option("--steps", type=int, help="DDIM steps [default: the config's].")
-@click.option("--guidance-text", type=float)
+@click.option("--replications", default=20, show_default=True, type=_COUNT)
+@click.option("--seed", default=0, show_default=True, type=click.IntRange(min=0))
+@click.option("--mm-captions", default=0, show_default=True, type=click.IntRange(min=0), help="MultiModality captions (protocol: 100); 0 leaves it out.")
+@click.option("--mm-repeats", default=30, show_default=True, type=_COUNT, help="Generations per MultiModality caption.")
+@click.option("--steps", type=_COUNT, help="DDIM steps [default: the config's].")
+@click.option("--guidance-text", type=FINITE)
 @click.option("--device", default="cpu", show_default=True)
-def eval_t2m_command(data_dir, checkpoint, evaluator, evaluator_meta, glove, out_path, split, replications, seed,
-                     mm_captions, mm_repeats, steps, guidance_text, device):
+def eval_t2m_command(data_dir, checkpoint, evaluator, evaluator_meta, glove, out_path, overwrite, split, replications,
+                     seed, mm_captions, mm_repeats, steps, guidance_text, device):
     """Text-to-motion metrics (R-precision, FID, MM Dist, Diversity, MModality) with 95 % intervals."""
     from motionkit.t2m import load_evaluator, load_word_vectors
 
@@ -253,6 +292,7 @@ def eval_t2m_command(data_dir, checkpoint, evaluator, evaluator_meta, glove, out
     from .checkpoint import load_checkpoint
     from .eval_t2m import checkpoint_text_sampler, run_eval_t2m
 
+    checked_output(out_path, overwrite=overwrite)
     try:
         loaded = load_checkpoint(checkpoint, device=device)
         meta = Path(evaluator_meta)

@@ -41,29 +41,35 @@ ClipSampler = Callable[[str, np.ndarray, str, int, int], np.ndarray]
 
 
 def split_clips(data_dir, splits) -> list[str]:
-    """Clip ids of the split lists ``{split}.txt`` of a converted folder, sorted, without repeats."""
-    from motionkit import ParameterError
+    """Clip ids of the split lists ``{split}.txt`` of a converted folder, sorted, without repeats.
 
-    root = Path(data_dir)
+    Read by :meth:`motionkit.data.ConvertedFolder.split_ids`: bare names only (an id
+    ``../x`` would read and write outside the folders), regular UTF-8 files.
+    """
+    from motionkit import ParameterError
+    from motionkit.data import ConvertedFolder
+
+    folder = ConvertedFolder(data_dir)
     ids: set[str] = set()
     for split in splits:
-        path = root / f"{split}.txt"
-        if not path.is_file():
-            raise ParameterError(f"split list not found: {path}")
-        ids.update(line.strip() for line in path.read_text(encoding="utf-8").splitlines() if line.strip())
+        ids.update(folder.split_ids(split))
     if not ids:
-        raise ParameterError(f"splits {list(splits)} of {root} list no clips")
+        raise ParameterError(f"splits {list(splits)} of {folder.root} list no clips")
     return sorted(ids)
 
 
 def clip_caption(data_dir, clip: str, caption: str | None) -> str:
     """``caption`` when given, else the clip's first folder caption (``""`` without one)."""
+    import os
+
+    from motionkit.io import read_text_file
+
     if caption is not None:
         return caption
     path = Path(data_dir) / "texts" / f"{clip}.txt"
-    if not path.is_file():
+    if not os.path.lexists(path):
         return ""
-    lines = [line for line in path.read_text(encoding="utf-8").splitlines() if line.strip()]
+    lines = [line for line in read_text_file(path, max_bytes=1 << 20).splitlines() if line.strip()]
     return lines[0].split("#")[0].strip() if lines else ""
 
 
@@ -87,17 +93,19 @@ def _write_reference(data_dir, clips, reference: str, out_dir: Path) -> dict:
 
 
 def _generate_all(data_dir, clips, sampler: ClipSampler, caption, seed: int, folder: Path) -> list[dict]:
+    import os
+
     from motionkit import ParameterError
-    from motionkit.io import save_npy
+    from motionkit.io import load_npy, read_npy_header, save_npy
 
     records = []
     for clip in clips:
         motion_path = Path(data_dir) / "new_joint_vecs" / f"{clip}.npy"
         audio_path = Path(data_dir) / "audio_features" / f"{clip}.npy"
-        if not audio_path.is_file():
+        if not os.path.lexists(audio_path):
             raise ParameterError(f"{audio_path}: no audio rows for clip {clip} (convert with audio features)")
-        audio = np.load(audio_path, allow_pickle=False)
-        frames = min(len(np.load(motion_path, mmap_mode="r", allow_pickle=False)), len(audio))
+        audio = load_npy(audio_path)  # regular files, headers checked before data
+        frames = min((read_npy_header(motion_path).shape or (0,))[0], len(audio))
         text = clip_caption(data_dir, clip, caption)
         motion = np.asarray(sampler(clip, audio[:frames], text, frames, seed), dtype=np.float32)
         if motion.shape != (frames, 263) or not np.all(np.isfinite(motion)):
@@ -229,7 +237,9 @@ def checkpoint_sampler(loaded, *, window=None, overlap=None, steps=None, sampler
 def ground_truth_sampler(data_dir) -> ClipSampler:
     """A perfect "model": every clip's own features (the protocol's floor, FID 0 on the ``hml263`` bank)."""
 
+    from motionkit.io import load_npy
+
     def sample(clip, audio_rows, text, frames, seed):
-        return np.load(Path(data_dir) / "new_joint_vecs" / f"{clip}.npy", allow_pickle=False)[:frames]
+        return load_npy(Path(data_dir) / "new_joint_vecs" / f"{clip}.npy")[:frames]
 
     return sample

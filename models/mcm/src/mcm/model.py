@@ -279,3 +279,27 @@ class MCM(nn.Module):
                 h = h + controls[index]
             h = layer(h, emb, valid, text.tokens, text.mask)
         return self.out(h)
+
+
+#: Largest model built (parameters; env ``MCM_MAX_PARAMETERS``); the paper config's is 140 M
+#: (text stage) and 270 M (control).  A config or checkpoint claiming more (a 68 GB allocation)
+#: is refused before anything is allocated.
+DEFAULT_MAX_PARAMETERS = 1_000_000_000
+
+
+def parameter_count(config: MCMConfig, *, text_dim: int, audio_dim: int | None = None) -> int:
+    """Parameters of ``MCM(config, text_dim=..., audio_dim=...)``, counted on the meta device (no memory)."""
+    with torch.device("meta"):
+        return sum(p.numel() for p in MCM(config, text_dim=text_dim, audio_dim=audio_dim).parameters())
+
+
+def new_model(config: MCMConfig, *, text_dim: int, audio_dim: int | None = None) -> MCM:
+    """``MCM(config, ...)`` after checking its size against ``MCM_MAX_PARAMETERS`` (ValueError when larger)."""
+    import os
+
+    limit = int(os.environ.get("MCM_MAX_PARAMETERS") or DEFAULT_MAX_PARAMETERS)
+    count = parameter_count(config, text_dim=text_dim, audio_dim=audio_dim)
+    if count > limit:
+        raise ValueError(f"the model of this config has {count} parameters ({4 * count / 2**30:.1f} GiB), more than "
+                         f"the limit of {limit} (raise it with MCM_MAX_PARAMETERS)")
+    return MCM(config, text_dim=text_dim, audio_dim=audio_dim)

@@ -67,6 +67,19 @@ def _normalized_audio(loaded: LoadedModel, audio_rows: np.ndarray, frames: int) 
     return torch.from_numpy(rows.astype(np.float32))
 
 
+def _check_request(frames, steps, captions) -> None:
+    """What one ``generate`` call may ask for: frames within the frame limit, a step count, a caption."""
+    from motionkit.io import max_input_frames
+
+    limit = max_input_frames()
+    if isinstance(frames, bool) or not isinstance(frames, (int, np.integer)) or not 1 <= frames <= limit:
+        raise ValueError(f"frames must be an integer in [1, {limit}] (MOTIONKIT_MAX_FRAMES), got {frames!r}")
+    if steps is not None and (isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 1):
+        raise ValueError(f"steps must be an integer >= 1, got {steps!r}")
+    if len(captions) == 0:
+        raise ValueError("no caption to sample")
+
+
 @torch.no_grad()
 def generate(
     loaded: LoadedModel,
@@ -133,13 +146,12 @@ def generate(
     overlap = window // 2 if overlap is None else int(overlap)
     if blend not in BLENDS:
         raise ValueError(f"blend must be one of {BLENDS}, got {blend!r}")
-    if int(frames) < 1:
-        raise ValueError(f"frames must be >= 1, got {frames}")
+    _check_request(frames, steps, captions)
     plan = plan_windows(frames, window, overlap)
     captions = [str(c) for c in captions]
     batch = len(captions)
     sampler = sampler or config.sampler
-    steps = steps or config.ddim_steps
+    steps = config.ddim_steps if steps is None else int(steps)
     guidance_text = config.guidance_text if guidance_text is None else float(guidance_text)
     guidance_audio = config.guidance_audio if guidance_audio is None else float(guidance_audio)
 
@@ -183,9 +195,14 @@ def generate(
 
 def load_audio_rows(path, *, fps: float = 20.0) -> np.ndarray:
     """Audio rows for sampling: a ``(T, A)`` ``.npy`` as is, or a ``.wav`` through motionkit's recipe."""
+    from motionkit.io import load_npy
+
     path = Path(path)
-    if path.suffix.lower() == ".npy":
-        return np.load(path, allow_pickle=False).astype(np.float32)
+    if path.suffix.lower() == ".npy":  # header checked, regular file, bounded (motionkit.io)
+        rows = load_npy(path)
+        if rows.ndim != 2 or rows.shape[0] < 1 or not np.all(np.isfinite(rows)):
+            raise ValueError(f"{path}: audio rows must be a finite (T, A) array, got shape {rows.shape}")
+        return rows.astype(np.float32)
     from motionkit.convert.audio import audio_features
 
     return audio_features(path, fps=fps).astype(np.float32)

@@ -27,7 +27,7 @@ from .checkpoint import build_model, read_checkpoint, save_checkpoint
 from .config import MCMConfig
 from .diffusion import GaussianDiffusion
 from .geometry_loss import GeometryLoss
-from .model import MCM
+from .model import MCM, new_model
 from .text import TextEncoder, get_text_encoder
 
 STAGES = ("text", "control")
@@ -328,10 +328,22 @@ class Trainer:
         }
 
     def load_training_state(self, state: dict) -> None:
-        """Continue where :meth:`training_state` was taken (same data order, optimiser moments)."""
-        self.optimizer.load_state_dict(state["optimizer"])
-        if state.get("scaler"):
-            self.scaler.load_state_dict(state["scaler"])
+        """Continue where :meth:`training_state` was taken (same data order, optimiser moments).
+
+        Raises
+        ------
+        ValueError
+            The state does not fit this model and optimiser (another config,
+            a damaged checkpoint).
+        """
+        try:
+            self.optimizer.load_state_dict(state["optimizer"])
+            if state.get("scaler"):
+                self.scaler.load_state_dict(state["scaler"])
+        except (KeyError, TypeError, ValueError, RuntimeError, AttributeError, IndexError) as error:
+            detail = " ".join(str(error).split())[:200]
+            raise ValueError(f"the checkpoint's training state does not fit this model ({type(error).__name__}: "
+                             f"{detail})") from None
         self.step_count = int(state["step"])
         self.seed = int(state["seed"])
         self.order = GlobalOrder(len(self.windows), self.seed)
@@ -482,7 +494,7 @@ def make_trainer(
 
     torch.manual_seed(int(seed))
     if stage == "text" and resume is None:
-        model = MCM(config, text_dim=text_encoder.dim)
+        model = new_model(config, text_dim=text_encoder.dim)
     elif stage == "text":
         model = build_model(payload)
     else:
@@ -525,8 +537,13 @@ class JsonLinesLog:
         self.path.parent.mkdir(parents=True, exist_ok=True)
         if self.path.is_symlink():
             raise ValueError(f"refusing to write the training log through the symlink {self.path}")
-        with open(self.path, "a", encoding="utf-8") as handle:
-            handle.write(json.dumps(record) + "\n")
+        try:
+            with open(self.path, "a", encoding="utf-8") as handle:
+                handle.write(json.dumps(record) + "\n")
+        except OSError as error:  # a full disk: one line naming the file
+            from motionkit.io import OutputFileError
+
+            raise OutputFileError(error.errno, f"cannot write {self.path}: {error.strerror or error}") from None
 
 
 def distributed_context(device: str) -> tuple[bool, str]:
