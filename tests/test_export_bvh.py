@@ -70,5 +70,5 @@ def test_export_bvh_command_from_joints_with_ik_and_fit_rotations(tmp_path, rng)
 def test_bvh_rejects_bad_arguments():
     with pytest.raises(ParameterError, match="poses must have shape"):
         bvh_text(np.zeros((3, 10, 3)), np.zeros((3, 3)), SMPL_MALE_REST_JOINTS, 20.0)
-    with pytest.raises(ParameterError, match="fps must be positive"):
+    with pytest.raises(ParameterError, match="fps must be a positive number"):
         bvh_text(np.zeros((3, 22, 3)), np.zeros((3, 3)), SMPL_MALE_REST_JOINTS, 0.0)

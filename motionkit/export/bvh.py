@@ -73,7 +73,12 @@ def bvh_text(poses, translation, rest_joints, fps: float) -> str:
     -------
     str
     """
-    poses = np.asarray(poses, dtype=np.float64)
+    from ..util import valid_fps, valid_numeric
+
+    fps = valid_fps(fps)
+    poses = valid_numeric(poses, name="poses").astype(np.float64)
+    translation = valid_numeric(translation, name="translation")
+    rest_joints = valid_numeric(rest_joints, name="rest_joints")
     if poses.ndim == 2 and poses.shape[1] >= 3 * HML_NUM_JOINTS:
         poses = poses[:, : 3 * HML_NUM_JOINTS].reshape(len(poses), HML_NUM_JOINTS, 3)
     if poses.ndim != 3 or poses.shape[1] < HML_NUM_JOINTS or poses.shape[2] != 3:
@@ -84,8 +89,10 @@ def bvh_text(poses, translation, rest_joints, fps: float) -> str:
     if translation.shape != (len(poses), 3) or rest.shape != (HML_NUM_JOINTS, 3):
         raise ParameterError(f"translation must be ({len(poses)}, 3) and rest_joints (22, 3), got "
                              f"{translation.shape} and {rest.shape}")
-    if not (np.isfinite(fps) and fps > 0) or not np.all(np.isfinite(poses)) or not np.all(np.isfinite(translation)):
-        raise ParameterError("fps must be positive and poses / translation finite")
+    if not np.all(np.isfinite(poses)) or not np.all(np.isfinite(translation)):
+        raise ParameterError("poses / translation must be finite")
+    if len(poses) == 0:
+        raise ParameterError("poses have no frames")
     lines, order = _hierarchy_lines(rest)
     angles = Rotation.from_rotvec(poses[:, order].reshape(-1, 3)).as_euler("ZYX", degrees=True)
     angles = angles.reshape(len(poses), -1)

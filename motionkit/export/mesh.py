@@ -98,7 +98,9 @@ def skeleton_meshes(joints, *, bone_radius: float = 0.02, joint_radius: float = 
 def _placed_capsule(vertices: np.ndarray, start: np.ndarray, bone: np.ndarray) -> np.ndarray:
     """Capsule vertices (V, 3) placed from ``start`` along ``bone`` (T, 3), per frame -> (T, V, 3)."""
     length = np.linalg.norm(bone, axis=1)
-    axis = bone / np.maximum(length, 1e-9)[:, None]
+    # A zero-length bone (a frozen or degenerate skeleton) has no direction: any unit axis
+    # gives the same collapsed capsule, a sphere at the joint (0 / 0 gave NaN vertices).
+    axis = np.where(length[:, None] > 1e-9, bone / np.maximum(length, 1e-9)[:, None], [[0.0, 0.0, 1.0]])
     # An orthonormal frame (u, v, axis) per frame; the helper avoids being parallel to the axis.
     helper = np.where(np.abs(axis[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
     u = np.cross(axis, helper)
