@@ -71,6 +71,7 @@ __all__ = [
     "open_regular_file",
     "check_regular_file",
     "read_regular_file",
+    "read_text_bytes",
     "read_text_file",
     "read_json_file",
     "read_npy_header",
@@ -262,6 +263,12 @@ def read_regular_file(path, max_bytes=None, *, _env: str = _BYTES_ENV) -> bytes:
     return data
 
 
+def read_text_bytes(path, *, max_bytes=None) -> bytes:
+    """The bytes of a text file, with the checks and the limit of :func:`read_text_file` but not decoded
+    (for readers that decode themselves: UTF-16 TextGrids, lenient list readers)."""
+    return read_regular_file(path, max_bytes, _env=_TEXT_ENV)
+
+
 def read_text_file(path, *, max_bytes=None) -> str:
     """The UTF-8 text of a regular file of at most ``max_bytes`` bytes (default 64 MiB).
 
@@ -276,7 +283,7 @@ def read_text_file(path, *, max_bytes=None) -> str:
         Not a regular file, larger than the limit (``MOTIONKIT_MAX_TEXT_BYTES``),
         or not UTF-8 (the message gives the offset of the first bad byte).
     """
-    data = read_regular_file(path, max_bytes, _env=_TEXT_ENV)
+    data = read_text_bytes(path, max_bytes=max_bytes)
     try:
         return data.decode("utf-8-sig")
     except UnicodeDecodeError as error:

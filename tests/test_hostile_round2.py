@@ -425,3 +425,194 @@ def test_huge_sparse_text_files_of_a_folder_are_refused_by_size(tmp_path):
                                              "(raise it with max_bytes= or MOTIONKIT_MAX_TEXT_BYTES)")
     assert f"train.txt: {3 << 30} bytes, more than the limit" in one_line_error(split)
     assert manifest["peak_mb"] < 1500
+
+
+# --------------------------------------------------------------------------- 8, 10: features mirror
+
+
+def test_features_mirror_stays_in_out_and_refuses_bad_files(tmp_path):
+    from click.testing import CliRunner
+
+    from motionkit.synthetic import walking
+    from motionkit_cli.main import cli
+
+    source, out = tmp_path / "in", tmp_path / "deep" / "out"
+    source.mkdir()
+    out.mkdir(parents=True)
+    np.save(source / "a.npy", walking(20))
+    np.save(source / "nan.npy", np.full((20, 22, 3), np.nan))
+    np.save(source / "huge.npy", np.full((20, 22, 3), 1e30))
+    np.save(source / "empty.npy", np.zeros((0, 22, 3)))
+    np.save(source / "one263.npy", np.zeros((1, 263), np.float32))
+    os.mkfifo(source / "fifo.npy")
+    (source / "zero.txt").symlink_to("/dev/zero")
+    before = sorted(p.name for p in tmp_path.iterdir())
+    escape = CliRunner().invoke(cli, ["features", "mirror", str(source), str(out), "--prefix", "../../"])
+    assert escape.exit_code == 2 and "'../../' must be a plain file-name prefix" in escape.output  # 8
+    assert sorted(p.name for p in tmp_path.iterdir()) == before and not any(out.iterdir())
+
+    result = CliRunner().invoke(cli, ["features", "mirror", str(source), str(out)])
+    assert result.exit_code == 1 and "1 mirrored, 0 already done, 6 failed" in result.output  # 10
+    lines = {line.split(":", 1)[0].strip(): line for line in result.output.splitlines()[1:]}
+    assert "joints contains NaN or inf values" in lines["nan.npy"]
+    assert "joints has coordinates up to 1e+30" in lines["huge.npy"]
+    assert "joints must have at least 1 frames" in lines["empty.npy"]
+    assert "features need at least 2 frames to mirror, got 1" in lines["one263.npy"]
+    assert "fifo.npy: not a regular file (a FIFO)" in lines["fifo.npy"]
+    assert "zero.txt: not a regular file (a character device)" in lines["zero.txt"]
+    assert sorted(p.name for p in out.iterdir()) == ["Ma.npy"]
+
+
+# --------------------------------------------------------------------------- 2, 7, 9, 10: mcm
+
+MCM_CONFIG = dict(name="hostile", text_encoder="hashing", hashing_dim=16, max_frames=24, min_frames=16, latent_dim=16,
+                  ff_size=16, num_layers=1, num_heads=2, text_latent_dim=16, text_ff_size=16, text_num_layers=1,
+                  text_num_heads=2, batch_size_text=4, batch_size_control=4, ddim_steps=2, log_every=1, save_every=0)
+
+
+@pytest.fixture(scope="module")
+def mcm_run(tmp_path_factory):
+    pytest.importorskip("torch")
+    import json
+
+    import mcm
+    from mcm.synthetic import make_folder
+
+    root = tmp_path_factory.mktemp("mcm")
+    data = make_folder(root / "data", n_clips=4, n_frames=30, seed=0)
+    config = root / "small.json"
+    config.write_text(json.dumps(MCM_CONFIG))
+    result = mcm.train(data, stage="text", out=root / "ck.pt", config=mcm.load_config(config), steps=2)
+    return {"root": root, "data": data, "config": config, "checkpoint": result.checkpoint}
+
+
+def _forged_checkpoints(mcm_run, folder):
+    """A checkpoint whose weights are of another config, and one whose training state is a string."""
+    import torch
+
+    payload = torch.load(mcm_run["checkpoint"], weights_only=True)
+    other = dict(payload, config=dict(payload["config"], latent_dim=32))
+    torch.save(other, folder / "other_config.pt")
+    torch.save(dict(payload, training_state={"optimizer": "x", "step": 1, "seed": 0}), folder / "bad_state.pt")
+    return folder / "other_config.pt", folder / "bad_state.pt"
+
+
+def test_mcm_commands_refuse_hostile_inputs_and_overwrites(mcm_run, tmp_path):
+    import json
+
+    from cli_cases import one_line_error, run_cases
+
+    data, config, checkpoint = mcm_run["data"], mcm_run["config"], mcm_run["checkpoint"]
+    other_config, bad_state = _forged_checkpoints(mcm_run, tmp_path)
+    victim = tmp_path / "victim.pt"
+    victim.write_bytes(b"the user's file")
+    (tmp_path / "link.pt").symlink_to(victim)
+    samples = tmp_path / "samples"
+    samples.mkdir()
+    (samples / "samples.json").write_text("the user's notes")
+    (tmp_path / "negative.json").write_text(json.dumps(dict(MCM_CONFIG, max_frames=-5)))
+    (tmp_path / "huge.json").write_text(json.dumps(dict(MCM_CONFIG, latent_dim=65536, ff_size=65536, num_layers=8)))
+    os.mkfifo(tmp_path / "fifo.npy")
+    os.mkfifo(tmp_path / "fifo.json")
+    train = ["mcm", "train", "--data", data, "--stage", "text", "--config", config, "--steps", "2"]
+    sample = ["mcm", "sample", "--checkpoint", checkpoint, "--text", "a person walks", "--frames", "8"]
+    cases = {
+        "train_over_file": [*train, "--out", victim],  # 7
+        "train_through_link": [*train, "--out", tmp_path / "link.pt", "--overwrite"],
+        "sample_over_listing": [*sample, "--out", samples],
+        "batch_size_zero": [*train, "--out", tmp_path / "a.pt", "--batch-size", "0"],  # 10
+        "sample_steps_zero": [*sample, "--out", tmp_path / "s1", "--steps", "0"],
+        "num_samples_zero": [*sample, "--out", tmp_path / "s2", "--num-samples", "0"],
+        "steps_negative": [*train, "--out", tmp_path / "b.pt", "--steps", "-3"],  # 9
+        "frames_huge": [*sample, "--out", tmp_path / "s3", "--frames", "100000000"],
+        "other_config": ["mcm", "sample", "--checkpoint", other_config, "--text", "x", "--out", tmp_path / "s4"],
+        "negative_max_frames": [*train[:-4], "--config", tmp_path / "negative.json", "--out", tmp_path / "c.pt"],
+        "huge_config": [*train[:-4], "--config", tmp_path / "huge.json", "--out", tmp_path / "d.pt"],
+        "bad_training_state": [*train, "--resume", bad_state, "--out", tmp_path / "e.pt"],
+        "audio_fifo": [*sample, "--out", tmp_path / "s5", "--audio", tmp_path / "fifo.npy"],  # 2
+        "config_fifo": [*train[:-4], "--config", tmp_path / "fifo.json", "--out", tmp_path / "f.pt"],
+        "checkpoint_fifo": ["mcm", "sample", "--checkpoint", tmp_path / "fifo.npy", "--text", "x", "--out",
+                            tmp_path / "s6"],
+    }
+    results = dict(zip(cases, run_cases(list(cases.values()), timeout=120)))
+
+    assert one_line_error(results["train_over_file"]).endswith("victim.pt exists (use --overwrite to replace it)")
+    assert one_line_error(results["train_through_link"]).endswith("link.pt is a symbolic link; refusing to write "
+                                                                  "through it")
+    assert victim.read_bytes() == b"the user's file"
+    assert one_line_error(results["sample_over_listing"]).endswith("samples.json exists (use --overwrite to replace it)")
+    assert (samples / "samples.json").read_text() == "the user's notes" and len(list(samples.iterdir())) == 1
+    for name in ("batch_size_zero", "sample_steps_zero", "num_samples_zero", "steps_negative"):
+        assert results[name]["status"] == 2 and "is not in the range x>=1" in results[name]["stderr"], name
+    assert results["frames_huge"]["status"] == 2 and "more than the frame limit 360000" in results["frames_huge"]["stderr"]
+    assert "checkpoint weights do not fit its config (Error(s) in loading state_dict" in one_line_error(
+        results["other_config"])
+    assert "max_frames must be an integer >= 1, got -5" in one_line_error(results["negative_max_frames"])
+    assert "more than the limit of 1000000000 (raise it with MCM_MAX_PARAMETERS)" in one_line_error(
+        results["huge_config"])
+    assert results["huge_config"]["peak_mb"] < 2000
+    assert "is not a valid MCM checkpoint: training_state is not a dict with an optimizer state" in one_line_error(
+        results["bad_training_state"])
+    assert one_line_error(results["audio_fifo"]).endswith("fifo.npy: not a regular file (a FIFO); refused")
+    assert one_line_error(results["config_fifo"]).endswith("fifo.json: not a regular file (a FIFO); refused")
+    assert one_line_error(results["checkpoint_fifo"]).endswith("fifo.npy: not a regular file (a FIFO); refused")
+
+
+def test_mcm_train_on_a_full_disk_is_one_line(mcm_run, tmp_path):
+    from cli_cases import run_cases
+
+    out = tmp_path / "full.pt"
+    train = ["mcm", "train", "--data", mcm_run["data"], "--stage", "text", "--config", mcm_run["config"],
+             "--steps", "1", "--out", out]
+    (result,) = run_cases([train], timeout=120, file_size_limit=64 << 10)  # the checkpoint is ~1 MB
+    assert result["status"] == 1 and "Traceback" not in result["stderr"], result["stderr"]
+    assert result["stderr"].splitlines()[-1] == f"Error: cannot write {out}: File too large"  # after the step line
+    assert not out.exists() and not list(tmp_path.glob(".full.pt.*"))  # no partial file left
+
+
+# --------------------------------------------------------------------------- 7, 10: eval --out
+
+
+def test_eval_out_follows_the_overwrite_rule_and_writes_every_format(tmp_path):
+    import json
+
+    from click.testing import CliRunner
+
+    from motionkit.synthetic import walking
+    from motionkit_cli.main import cli
+
+    pred = tmp_path / "pred"
+    pred.mkdir()
+    for seed in range(3):
+        motion = walking(60)
+        np.save(pred / f"clip{seed}.npy", motion + 0.01 * seed)
+    common = ["eval", "--pred", str(pred), "--gt", str(pred), "--fps", "60", "--metric", "fid_k"]
+    victim = tmp_path / "victim.html"
+    victim.write_text("the user's page")
+    refused = CliRunner().invoke(cli, [*common, "--format", "html", "--out", str(victim)])
+    assert refused.exit_code == 1 and "victim.html exists (use --overwrite to replace it)" in refused.output  # 7
+    assert victim.read_text() == "the user's page"
+    table = tmp_path / "t.txt"
+    result = CliRunner().invoke(cli, [*common, "--format", "table", "--out", str(table)])
+    assert result.exit_code == 0 and "fid_k" in table.read_text()  # 10: it wrote nothing before
+    result = CliRunner().invoke(cli, [*common, "--format", "json", "--out", str(table), "--overwrite"])
+    assert result.exit_code == 0 and json.loads(table.read_text())["summary"]["fid_k"] == pytest.approx(0, abs=1e-6)
+
+
+# --------------------------------------------------------------------------- 2, 11: the converters' other text files
+
+
+def test_converter_text_files_are_regular_bounded_and_bom_tolerant(tmp_path):
+    from motionkit.convert.beat2 import _read_split_csv
+    from motionkit.convert.textgrid import read_textgrid
+
+    split = tmp_path / "train_test_split.csv"
+    split.write_bytes(b"\xef\xbb\xbfid,type\r\n2_scott_0_1_1,train\r\n")  # Excel's CSV: the id column was lost
+    assert _read_split_csv(split) == {"2_scott_0_1_1": "train"}
+    os.mkfifo(tmp_path / "a.TextGrid")
+    with pytest.raises(ParameterError, match=r"a\.TextGrid: not a regular file \(a FIFO\)"):
+        read_textgrid(tmp_path / "a.TextGrid")
+    with open(tmp_path / "big.TextGrid", "wb") as handle:
+        handle.truncate(1 << 30)
+    with pytest.raises(ParameterError, match=r"big\.TextGrid: 1073741824 bytes, more than the limit of 67108864"):
+        read_textgrid(tmp_path / "big.TextGrid")

@@ -80,7 +80,9 @@ def _read_list(path: Path) -> list:
     if not path.is_file():
         return []
     names = []
-    for line in path.read_text(encoding="utf-8", errors="replace").splitlines():
+    from ..io import read_text_bytes
+
+    for line in read_text_bytes(path).decode("utf-8", errors="replace").splitlines():
         name = line.strip()  # EDGE's copy of ignore_list.txt has a trailing space
         for suffix in (".pkl", ".json", ".npy"):  # Bailando's copy lists "name.json"
             if name.endswith(suffix):

@@ -26,6 +26,7 @@ come from ``wave16k/{id}.wav``; splits from ``train_test_split.csv`` (``id,type`
 from __future__ import annotations
 
 import csv
+import io
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -151,7 +152,10 @@ def _read_split_csv(path: Path) -> dict:
     splits = {}
     if not path.is_file():
         return splits
-    with open(path, newline="", encoding="utf-8") as handle:
+    from ..io import read_text_file
+
+    # A regular UTF-8 file of at most 64 MiB, a spreadsheet's BOM dropped (motionkit.io).
+    with io.StringIO(read_text_file(path), newline="") as handle:
         for row in csv.DictReader(handle):
             name = (row.get("id") or "").strip()
             kind = (row.get("type") or "").strip()

@@ -112,7 +112,9 @@ def parse_textgrid(text: str) -> list:
 
 def read_textgrid(path) -> list:
     """Tiers of a ``.TextGrid`` file (UTF-8 or UTF-16 with BOM, as Praat writes)."""
-    raw = Path(path).read_bytes()
+    from ..io import read_text_bytes
+
+    raw = read_text_bytes(path)  # a regular file of at most 64 MiB: a FIFO cannot hang it
     if raw.startswith((b"\xff\xfe", b"\xfe\xff")):
         text = raw.decode("utf-16")
     else:

@@ -43,6 +43,7 @@ from __future__ import annotations
 
 import io
 import math
+import os
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -198,7 +199,7 @@ def reference_paths(gt_dir, *, split: str | None = None) -> dict[str, Path]:
         wanted = []
         for name in split.split("+"):
             list_path = root / f"{name}.txt"
-            if not list_path.is_file():
+            if not os.path.lexists(list_path):
                 raise ParameterError(f"split list not found: {list_path}")
             wanted += [line.strip() for line in read_text_file(list_path).splitlines() if line.strip()]
         missing = [clip for clip in wanted if clip not in paths]
