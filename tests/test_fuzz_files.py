@@ -255,3 +255,137 @@ def test_mutated_eval_inputs_are_one_line_errors_naming_the_file(demo, tmp_path,
             bad.unlink()
     result = run_motionkit("eval", "--pred", pred, "--gt", gt, "--metric", "fid_k", "--format", "json")
     assert result.returncode == 0, result.stderr
+
+
+# --------------------------------------------------------------------------- every other command that reads a file
+# (issue 21): the same mutations of each command's input, all in one RLIMIT_AS subprocess (tests/cli_cases.py).
+
+FILE_MUTATIONS = ["truncated", "empty", "bit_flipped_header", "huge_header", "object", "dev_zero_link", "fifo"]
+
+
+def _npz_mutation(kind: str, path: Path, good: Path):
+    """The .npz counterparts of :func:`_eval_mutation` (a zip-bomb header for ``huge_header``)."""
+    data = good.read_bytes()
+    if kind == "truncated":
+        path.write_bytes(data[: len(data) // 2])
+    elif kind == "bit_flipped_header":
+        at = data.index(b"\x93NUMPY") + 8  # the first member's .npy header length (CRC then fails too)
+        path.write_bytes(data[:at] + bytes([data[at] ^ 0x20]) + data[at + 1:])
+    elif kind == "huge_header":
+        with zipfile.ZipFile(path, "w") as archive:
+            with archive.open("smpl_poses.npy", "w") as member:
+                npy_format.write_array_header_1_0(member, {"descr": "<f8", "fortran_order": False,
+                                                           "shape": (10**9, 72)})
+            archive.writestr("smpl_trans.npy", data[:0])
+    elif kind == "object":
+        np.savez(path, smpl_poses=np.array([None] * 72, dtype=object).reshape(1, 72), smpl_trans=np.zeros((1, 3)))
+    else:
+        _eval_mutation(kind, path, good)
+
+
+def _mutated(kind: str, folder: Path, good: Path, name: str) -> Path:
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / name
+    (_npz_mutation if good.suffix == ".npz" else _eval_mutation)(kind, path, good)
+    return path
+
+
+@pytest.fixture(scope="module")
+def good_inputs(demo, tmp_path_factory):
+    from motionkit.synthetic import walking
+
+    root = tmp_path_factory.mktemp("good")
+    features = demo / "out" / "new_joint_vecs" / f"{GOOD}.npy"
+    joints = root / "joints.npy"
+    np.save(joints, walking(20))
+    params = root / "params.npz"
+    np.savez(params, smpl_poses=np.zeros((5, 72)), smpl_trans=np.zeros((5, 3)), fps=np.array([20.0]))
+    return {"features": features, "joints": joints, "params": params}
+
+
+def test_mutated_inputs_of_every_file_command_are_one_line_errors(demo, good_inputs, tmp_path):
+    from cli_cases import run_cases
+
+    commands = {  # name -> (good input, argv with {input} and {out})
+        "render": (good_inputs["features"], ["render", "{input}", "-o", "{out}.gif", "--size", "64"]),
+        "plot_features": (good_inputs["features"], ["plot", "features", "{input}", "-o", "{out}.png"]),
+        "plot_beats": (good_inputs["joints"], ["plot", "beats", "{input}", "--music", demo / "aist" / "music",
+                                                "-o", "{out}.png", "--fps", "60"]),
+        "fit": (good_inputs["joints"], ["fit", "smpl", "{input}", "{out}.npz", "--max-evaluations", "1"]),
+        "export_bvh": (good_inputs["joints"], ["export", "bvh", "{input}", "{out}.bvh", "--rotations", "ik"]),
+        "export_mesh": (good_inputs["params"], ["export", "mesh", "{input}", "{out}.glb"]),
+        "render_overlay": (good_inputs["joints"], ["render", good_inputs["joints"], "--overlay", "{input}",
+                                                   "-o", "{out}.gif", "--size", "64"]),
+    }
+    cases, expected = [], []
+    for name, (good, argv) in commands.items():
+        for kind in FILE_MUTATIONS:
+            bad = _mutated(kind, tmp_path / name, good, f"{GOOD}_{kind}{good.suffix}")
+            out = tmp_path / "out" / f"{name}_{kind}"
+            cases.append(["motionkit", *(str(a).replace("{input}", str(bad)).replace("{out}", str(out))
+                                         for a in argv)])
+            expected.append((name, kind, bad, out))
+    (tmp_path / "out").mkdir()
+    before = tree_hashes(tmp_path)
+    results = run_cases(cases, timeout=60)
+    for (name, kind, bad, out), result in zip(expected, results):
+        lines = [line for line in result["stderr"].splitlines() if line.strip()]
+        assert result["status"] == 1, (name, kind, result)
+        assert len(lines) == 1 and "Traceback" not in result["stderr"], (name, kind, result["stderr"])
+        assert str(bad) in lines[0] or bad.name in lines[0], (name, kind, lines[0])
+    assert tree_hashes(tmp_path) == before  # nothing written, nothing outside touched
+    assert max(result["peak_mb"] for result in results) < 1500
+
+
+def test_mutated_files_in_folders_fail_by_name(demo, tmp_path):
+    """features mirror, eval --format html, convert humanml3d and ConvertedFolder (mcm train) on mutated files."""
+    import csv
+
+    from cli_cases import run_cases
+
+    good = demo / "out" / "new_joint_vecs" / f"{GOOD}.npy"
+    mirror_in, pred = tmp_path / "mirror_in", tmp_path / "pred"
+    shutil.copytree(demo / "out" / "new_joint_vecs", pred)
+    os.mkfifo(pred / "zz_fifo.npy")
+    for kind in FILE_MUTATIONS:
+        _mutated(kind, mirror_in, good, f"zz_{kind}.npy")
+    shutil.copy(good, mirror_in / f"{GOOD}.npy")
+    data = tmp_path / "data"
+    shutil.copytree(demo / "out", data, ignore=shutil.ignore_patterns("joints60", "audio_features"))
+    (data / "Mean.npy").unlink()
+    _mutated("truncated", data, demo / "out" / "Mean.npy", "Mean.npy")
+    hml = tmp_path / "hml"
+    amass = hml / "amass" / "CMU" / "01"
+    rows = ["source_path,start_frame,end_frame,new_name"]
+    good_npz = hml / "good.npz"
+    hml.mkdir()
+    np.savez(good_npz, poses=np.zeros((40, 156)), trans=np.zeros((40, 3)), betas=np.zeros(16), gender=np.array("male"),
+             mocap_framerate=np.array(120.0))
+    for kind in FILE_MUTATIONS:
+        _mutated(kind, amass, good_npz, f"{kind}_poses.npz")
+        rows.append(f"./pose_data/CMU/01/{kind}_poses.npy,0,2,h_{kind}.npy")
+    (hml / "index.csv").write_text("\n".join(rows) + "\n")
+    for folder in ("texts", "models"):
+        (hml / folder).mkdir()
+    mirror, html, convert, train = run_cases([
+        ["motionkit", "features", "mirror", mirror_in, tmp_path / "mirrored"],
+        ["motionkit", "eval", "--pred", pred, "--format", "html", "--out", tmp_path / "r.html", "--metric", "fid_k",
+         "--gt", demo / "out"],
+        ["motionkit", "convert", "humanml3d", tmp_path / "hml_out", "--amass", hml / "amass", "--index",
+         hml / "index.csv", "--texts", hml / "texts", "--body-models", hml / "models", "--no-mirror", "-j", "1", "-q"],
+        ["mcm", "train", "--data", data, "--stage", "text", "--steps", "1", "--out", tmp_path / "m.pt"],
+    ], timeout=120)
+    assert mirror["status"] == 1 and f"1 mirrored, 0 already done, {len(FILE_MUTATIONS)} failed" in mirror["stderr"]
+    assert all(f"zz_{kind}.npy:" in mirror["stderr"] for kind in FILE_MUTATIONS) and "Traceback" not in mirror["stderr"]
+    assert [p.name for p in (tmp_path / "mirrored").iterdir()] == [f"M{GOOD}.npy"]
+    for result in (html, train):
+        lines = [line for line in result["stderr"].splitlines() if line.strip()]
+        assert result["status"] == 1 and len(lines) == 1 and "Traceback" not in result["stderr"], result
+    assert "zz_fifo.npy: not a regular file (a FIFO)" in html["stderr"] and not (tmp_path / "r.html").exists()
+    assert "Mean.npy" in train["stderr"] and not (tmp_path / "m.pt").exists()
+    assert convert["status"] == 1 and "Traceback" not in convert["stderr"], convert["stderr"]
+    with open(tmp_path / "hml_out" / "errors.csv", newline="") as handle:
+        errors = {row["id"]: row["error"] for row in csv.DictReader(handle)}
+    assert set(errors) == {f"h_{kind}" for kind in FILE_MUTATIONS}
+    for kind in FILE_MUTATIONS:
+        assert f"{kind}_poses.npz" in errors[f"h_{kind}"], errors[f"h_{kind}"]
