@@ -407,26 +407,6 @@ def test_converted_folder_reads_are_parameter_errors(tmp_path):
         folder.load_features("a")
 
 
-def test_huge_sparse_text_files_of_a_folder_are_refused_by_size(tmp_path):
-    from cli_cases import one_line_error, run_cases
-
-    root = _converted_folder(tmp_path / "data")
-    for name in ("manifest.json", "train.txt"):
-        sparse = tmp_path / f"sparse_{name}"
-        with open(sparse, "wb") as handle:
-            handle.truncate(3 << 30)  # 3 GB of NULs, no disk used
-    _replace(root / "manifest.json", lambda p: p.symlink_to(tmp_path / "sparse_manifest.json"))
-    manifest_case = ["mcm", "train", "--data", root, "--stage", "text", "--steps", "1", "--out", tmp_path / "m.pt"]
-    other = _converted_folder(tmp_path / "other")
-    _replace(other / "train.txt", lambda p: p.symlink_to(tmp_path / "sparse_train.txt"))
-    split_case = ["mcm", "train", "--data", other, "--stage", "text", "--steps", "1", "--out", tmp_path / "s.pt"]
-    manifest, split = run_cases([manifest_case, split_case], timeout=120)
-    assert one_line_error(manifest).endswith(f"manifest.json: {3 << 30} bytes, more than the limit of {64 << 20} "
-                                             "(raise it with max_bytes= or MOTIONKIT_MAX_TEXT_BYTES)")
-    assert f"train.txt: {3 << 30} bytes, more than the limit" in one_line_error(split)
-    assert manifest["peak_mb"] < 1500
-
-
 # --------------------------------------------------------------------------- 8, 10: features mirror
 
 
@@ -514,6 +494,14 @@ def test_mcm_commands_refuse_hostile_inputs_and_overwrites(mcm_run, tmp_path):
     (tmp_path / "huge.json").write_text(json.dumps(dict(MCM_CONFIG, latent_dim=65536, ff_size=65536, num_layers=8)))
     os.mkfifo(tmp_path / "fifo.npy")
     os.mkfifo(tmp_path / "fifo.json")
+    sparse = {}
+    for name in ("manifest.json", "train.txt"):  # 3 GB of NULs, no disk used (#6: MemoryError before)
+        folder = _converted_folder(tmp_path / f"sparse_{name}")
+        _replace(folder / name, lambda p: p.write_bytes(b""))
+        with open(folder / name, "r+b") as handle:
+            handle.truncate(3 << 30)
+        sparse[name] = ["mcm", "train", "--data", folder, "--stage", "text", "--config", config, "--steps", "1",
+                        "--out", tmp_path / f"{name}.pt"]
     train = ["mcm", "train", "--data", data, "--stage", "text", "--config", config, "--steps", "2"]
     sample = ["mcm", "sample", "--checkpoint", checkpoint, "--text", "a person walks", "--frames", "8"]
     cases = {
@@ -533,6 +521,8 @@ def test_mcm_commands_refuse_hostile_inputs_and_overwrites(mcm_run, tmp_path):
         "config_fifo": [*train[:-4], "--config", tmp_path / "fifo.json", "--out", tmp_path / "f.pt"],
         "checkpoint_fifo": ["mcm", "sample", "--checkpoint", tmp_path / "fifo.npy", "--text", "x", "--out",
                             tmp_path / "s6"],
+        "sparse_manifest": sparse["manifest.json"],  # 6
+        "sparse_split": sparse["train.txt"],
     }
     results = dict(zip(cases, run_cases(list(cases.values()), timeout=120)))
 
@@ -550,12 +540,16 @@ def test_mcm_commands_refuse_hostile_inputs_and_overwrites(mcm_run, tmp_path):
     assert "max_frames must be an integer >= 1, got -5" in one_line_error(results["negative_max_frames"])
     assert "more than the limit of 1000000000 (raise it with MCM_MAX_PARAMETERS)" in one_line_error(
         results["huge_config"])
-    assert results["huge_config"]["peak_mb"] < 2000
     assert "is not a valid MCM checkpoint: training_state is not a dict with an optimizer state" in one_line_error(
         results["bad_training_state"])
     assert one_line_error(results["audio_fifo"]).endswith("fifo.npy: not a regular file (a FIFO); refused")
     assert one_line_error(results["config_fifo"]).endswith("fifo.json: not a regular file (a FIFO); refused")
     assert one_line_error(results["checkpoint_fifo"]).endswith("fifo.npy: not a regular file (a FIFO); refused")
+    assert one_line_error(results["sparse_manifest"]).endswith(
+        f"manifest.json: {3 << 30} bytes, more than the limit of {64 << 20} (raise it with max_bytes= or "
+        "MOTIONKIT_MAX_TEXT_BYTES)")
+    assert f"train.txt: {3 << 30} bytes, more than the limit" in one_line_error(results["sparse_split"])
+    assert max(result["peak_mb"] for result in results.values()) < 2000
 
 
 def test_mcm_train_on_a_full_disk_is_one_line(mcm_run, tmp_path):

@@ -190,15 +190,21 @@ def test_cli_train_and_sample(data_dir, tmp_path):
     for record in listing["samples"]:
         motion = np.load(out_dir / record["file"])
         assert motion.shape == (16, 263) and motion.dtype == np.float32 and np.all(np.isfinite(motion))
+    # A second run into the same folder replaces its samples.json: only with --overwrite (issue 21).
     result = runner.invoke(cli, ["sample", "--checkpoint", str(text_ckpt), "--text", "a person walks",
                                  "--frames", "12", "--steps", "3", "--out", str(out_dir), "--name", "walk"])
+    assert result.exit_code == 1 and "samples.json exists (use --overwrite to replace it)" in result.output
+    result = runner.invoke(cli, ["sample", "--checkpoint", str(text_ckpt), "--text", "a person walks",
+                                 "--frames", "12", "--steps", "3", "--out", str(out_dir), "--name", "walk",
+                                 "--overwrite"])
     assert result.exit_code == 0, result.output
     assert np.load(out_dir / "walk.npy").shape == (12, 263)
     # One-line errors for the user.
     result = runner.invoke(cli, ["train", "--data", str(data_dir), "--stage", "control", "--steps", "1"])
     assert result.exit_code != 0 and "--init" in result.output
     result = runner.invoke(cli, ["sample", "--checkpoint", str(text_ckpt), "--text", "x", "--frames", "16",
-                                 "--audio", str(data_dir / "audio_features" / "clip001.npy"), "--out", str(out_dir)])
+                                 "--audio", str(data_dir / "audio_features" / "clip001.npy"),
+                                 "--out", str(tmp_path / "fresh")])
     assert result.exit_code != 0 and "no control branch" in result.output
 
 
