@@ -271,10 +271,10 @@ def test_render_and_plot_hostile_inputs(tmp_path):
     os.mkfifo(tmp_path / "fifo.wav")
     (tmp_path / "zero.pkl").symlink_to("/dev/zero")
     (tmp_path / "zero.wav").symlink_to("/dev/zero")
-    flac = _silent_flac(tmp_path / "hour.flac", 3600)  # 1 h: 635 MB of samples at 44.1 kHz if decoded whole
+    flac = _silent_flac(tmp_path / "long.flac", 1200)  # 20 min: 212 MB of samples at 44.1 kHz if decoded whole
     render = ["motionkit", "render", walk, "--size", "64", "-o"]
     cases = {
-        "long_music": [*render, tmp_path / "music.mp4", "--music", flac, "--music-offset", "1800"],  # 4
+        "long_music": [*render, tmp_path / "music.mp4", "--music", flac, "--music-offset", "600"],  # 4
         "overlay_fifo": [*render, tmp_path / "a.mp4", "--overlay", tmp_path / "fifo.pkl"],  # 2
         "overlay_zero": [*render, tmp_path / "b.mp4", "--overlay", tmp_path / "zero.pkl"],
         "overlay_2d": [*render, tmp_path / "c.mp4", "--overlay", tmp_path / "flat.npy"],  # 9
@@ -289,7 +289,8 @@ def test_render_and_plot_hostile_inputs(tmp_path):
     results = dict(zip(cases, run_cases(list(cases.values()), timeout=120)))
 
     assert results["long_music"]["status"] == 0, results["long_music"]["stderr"]
-    assert results["long_music"]["peak_mb"] < 500, results["long_music"]["peak_mb"]  # 2.5 GB before
+    # Decoded whole, then cut: ~520 MB for this track (2.5 GB for the 2 h); the span: ~100 MB.
+    assert results["long_music"]["peak_mb"] < 300, results["long_music"]["peak_mb"]
     audio = decode_audio(tmp_path / "music.mp4")
     assert abs(audio.shape[0] / AUDIO_RATE - 30 / 20) < 0.05 and np.abs(audio).max() < 1e-3
     assert one_line_error(results["overlay_fifo"]).endswith("fifo.pkl: not a regular file (a FIFO); refused")
@@ -523,8 +524,9 @@ def test_mcm_commands_refuse_hostile_inputs_and_overwrites(mcm_run, tmp_path):
                             tmp_path / "s6"],
         "sparse_manifest": sparse["manifest.json"],  # 6
         "sparse_split": sparse["train.txt"],
+        "full_disk": [*train, "--out", tmp_path / "full.pt"],  # 9: every write past 64 kB fails as on a full disk
     }
-    results = dict(zip(cases, run_cases(list(cases.values()), timeout=120)))
+    results = dict(zip(cases, run_cases(list(cases.values()), timeout=120, file_size_limit=64 << 10)))
 
     assert one_line_error(results["train_over_file"]).endswith("victim.pt exists (use --overwrite to replace it)")
     assert one_line_error(results["train_through_link"]).endswith("link.pt is a symbolic link; refusing to write "
@@ -550,18 +552,10 @@ def test_mcm_commands_refuse_hostile_inputs_and_overwrites(mcm_run, tmp_path):
         "MOTIONKIT_MAX_TEXT_BYTES)")
     assert f"train.txt: {3 << 30} bytes, more than the limit" in one_line_error(results["sparse_split"])
     assert max(result["peak_mb"] for result in results.values()) < 2000
-
-
-def test_mcm_train_on_a_full_disk_is_one_line(mcm_run, tmp_path):
-    from cli_cases import run_cases
-
-    out = tmp_path / "full.pt"
-    train = ["mcm", "train", "--data", mcm_run["data"], "--stage", "text", "--config", mcm_run["config"],
-             "--steps", "1", "--out", out]
-    (result,) = run_cases([train], timeout=120, file_size_limit=64 << 10)  # the checkpoint is ~1 MB
-    assert result["status"] == 1 and "Traceback" not in result["stderr"], result["stderr"]
-    assert result["stderr"].splitlines()[-1] == f"Error: cannot write {out}: File too large"  # after the step line
-    assert not out.exists() and not list(tmp_path.glob(".full.pt.*"))  # no partial file left
+    full = results["full_disk"]  # the checkpoint (~1 MB) fails; the step lines before it are fine
+    assert full["status"] == 1 and "Traceback" not in full["stderr"], full["stderr"]
+    assert full["stderr"].splitlines()[-1] == f"Error: cannot write {tmp_path / 'full.pt'}: File too large"
+    assert not (tmp_path / "full.pt").exists() and not list(tmp_path.glob(".full.pt.*"))  # no partial file
 
 
 # --------------------------------------------------------------------------- 7, 10: eval --out
