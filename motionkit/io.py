@@ -21,8 +21,9 @@ Reads trust nothing in the file (``docs/threat_model.md``):
   / :func:`read_json_file`: a regular file of at most ``max_bytes`` bytes
   (:data:`DEFAULT_MAX_TEXT_BYTES`), decoded as UTF-8 (a leading byte-order
   mark dropped) with an error that names the file;
-- decoders that need a file name (ffmpeg, librosa, torch) get it only after
-  :func:`check_regular_file`.
+- decoders that need a file name (ffmpeg, librosa) get it only after
+  :func:`check_regular_file`, and decode at most :func:`max_audio_seconds`;
+  ``torch.load`` gets a handle from :func:`open_regular_file`.
 
 Limits
 ------
@@ -92,7 +93,8 @@ DEFAULT_MAX_FRAMES = 360_000
 #: of 30 000 clips about 5 MB.
 DEFAULT_MAX_TEXT_BYTES = 64 << 20
 #: Longest audio track decoded whole (seconds); env ``MOTIONKIT_MAX_AUDIO_SECONDS``.  A
-#: compressed file can hold hours of silence in kilobytes (2 h of FLAC: 737 kB, 2.6 GB decoded).
+#: compressed file holds hours of silence in kilobytes (2 h of 8-kHz FLAC: 737 kB; 2.5 GB peak when
+#: ``render --music`` decoded it whole at 44.1 kHz before issue 21).
 DEFAULT_MAX_AUDIO_SECONDS = 1800
 _NUMERIC_KINDS = "biufc"
 _BYTES_ENV = "MOTIONKIT_MAX_INPUT_BYTES"

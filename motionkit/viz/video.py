@@ -85,7 +85,9 @@ def decode_audio(path, *, rate: int = AUDIO_RATE, offset: float = 0.0, duration=
     except OSError as error:
         raise ParameterError(f"{path}: cannot read ({error.strerror or error})") from None
     limit = max_audio_seconds()
-    span = limit + 1.0 if duration is None else min(float(duration), float(limit))
+    # A span is what a video shows (its length bounded by its motion's frames); a whole track
+    # is decoded one second past the limit, to tell "longer than the limit" from "exactly it".
+    span = limit + 1.0 if duration is None else float(duration)
     raw = _run(["-ss", f"{max(float(offset), 0.0):.6f}", "-t", f"{span:.6f}", "-i", str(path), "-vn", "-f", "f32le",
                 "-ac", "1", "-ar", str(rate), "-"], f"{path}")
     samples = np.frombuffer(raw, dtype=np.float32)
