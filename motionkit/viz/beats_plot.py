@@ -18,6 +18,7 @@ from typing import Literal
 import numpy as np
 
 from ..evaluation.dance import beats_of_music, find_music
+from ..exceptions import ParameterError
 from ..evaluation.dance_protocol import BAS_SIGMA_FRAMES, METRIC_FPS, PROTOCOLS, Protocol, protocol_beats
 from ..features.beats import kinematic_speed
 from ..features.bounds import valid_motion
@@ -59,9 +60,15 @@ def beat_alignment(joints_60fps, music_beats_60fps, *, protocol: Protocol = "bai
     nearest kinematic beat; ``"fact"``: every kinematic beat from frame 120 to its
     nearest music beat in ``[120, T)``).
     """
+    from ..util import valid_finite, valid_numeric
+
     valid_choice(protocol, PROTOCOLS, name="protocol")
-    joints = np.asarray(joints_60fps)
-    music, motion, variant = protocol_beats(joints, music_beats_60fps, protocol)
+    joints = valid_motion(joints_60fps, min_frames=2)
+    beats = valid_numeric(music_beats_60fps, name="music beats").astype(np.float64)
+    if beats.ndim != 1:
+        raise ParameterError(f"music beats must be a 1-d array of 60-FPS frames, got shape {beats.shape}")
+    valid_finite(beats, "music beats")
+    music, motion, variant = protocol_beats(joints, beats, protocol)
     queries, nearest, scores = beat_alignment_pairs(music, motion, sigma=BAS_SIGMA_FRAMES, variant=variant)
     import warnings
 

@@ -14,14 +14,17 @@ def standardised_channels(features, mean=None, std=None) -> np.ndarray:
     """``(T, 263)`` features as z-scores: with the dataset's ``Mean.npy`` / ``Std.npy`` when
     given (a broken conversion stands out against the corpus), else per channel over
     the clip (a constant channel becomes 0)."""
-    features = np.asarray(features, dtype=np.float64)
+    from ..util import valid_numeric
+
+    features = valid_numeric(features, name="features").astype(np.float64)
     if features.ndim != 2 or features.shape[1] != HML263_DIM:
         raise ParameterError(f"features must have shape (T, {HML263_DIM}), got {features.shape}")
     if (mean is None) != (std is None):
         raise ParameterError("give both mean and std, or neither")
     if mean is None:
         mean, std = features.mean(axis=0), features.std(axis=0)
-    mean, std = np.asarray(mean, dtype=np.float64), np.asarray(std, dtype=np.float64)
+    mean = valid_numeric(mean, name="mean").astype(np.float64)
+    std = valid_numeric(std, name="std").astype(np.float64)
     if mean.shape != (HML263_DIM,) or std.shape != (HML263_DIM,):
         raise ParameterError(f"mean and std must have shape ({HML263_DIM},), got {mean.shape} and {std.shape}")
     with np.errstate(divide="ignore", invalid="ignore"):

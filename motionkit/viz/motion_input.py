@@ -23,6 +23,8 @@ __all__ = ["MotionToDraw", "motion_from_array", "load_motion", "caption_of", "re
 InputKind = Literal["auto", "hml263", "joints"]
 #: HumanML3D's contact threshold (m^2 per frame) is defined at 20 FPS.
 _CONTACT_THRESHOLD_20FPS = 0.002
+#: Frame rates a picture is drawn at (a video of 1e-300 FPS is no video).
+_MIN_FPS, _MAX_FPS = 1e-3, 1e5
 
 
 @dataclass(frozen=True)
@@ -83,6 +85,8 @@ def motion_from_array(
     from ..util import valid_fps
 
     fps = valid_fps(fps)
+    if not _MIN_FPS <= fps <= _MAX_FPS:  # (20 / 1e-300) ** 2 overflows the contact threshold
+        raise ParameterError(f"fps must be between {_MIN_FPS:g} and {_MAX_FPS:g} to draw a motion, got {fps!r}")
     array = np.asarray(array)
     if not (np.issubdtype(array.dtype, np.floating) or np.issubdtype(array.dtype, np.integer)):
         raise ParameterError(f"{source}: expected a numeric array, got dtype {array.dtype}")

@@ -218,7 +218,9 @@ def build_scene(motions, *, fps: float = 20.0, view: str = "iso", columns=None, 
 def draw_frame(motions, frame: int = 0, **options) -> Scene:
     """Build a scene, show ``frame`` and draw it; the returned scene's canvas holds the picture."""
     scene = build_scene(motions, **options)
-    scene.rgba(frame)
+    if isinstance(frame, bool) or not isinstance(frame, (int, np.integer)) or not 0 <= frame < scene.frames:
+        raise ParameterError(f"frame must be an integer in [0, {scene.frames}), got {frame!r}")
+    scene.rgba(int(frame))
     return scene
 
 
@@ -227,8 +229,15 @@ def project_to_pixels(scene: Scene, panel: int, points) -> np.ndarray:
     y-up motion points ``(N, 3)`` in panel ``panel`` of a drawn scene."""
     from mpl_toolkits.mplot3d import proj3d
 
+    from ..util import valid_numeric
+
+    if isinstance(panel, bool) or not isinstance(panel, (int, np.integer)) or not 0 <= panel < len(scene.panels):
+        raise ParameterError(f"panel must be an integer in [0, {len(scene.panels)}), got {panel!r}")
+    points = valid_numeric(points, name="points").astype(np.float64)
+    if points.ndim == 0 or points.shape[-1] != 3 or not np.all(np.isfinite(points)):
+        raise ParameterError(f"points must be finite (..., 3) positions, got shape {points.shape}")
     ax = scene.panels[panel].ax
-    p = to_axes(np.asarray(points, dtype=np.float64).reshape(-1, 3))
+    p = to_axes(points.reshape(-1, 3))
     x, y, _ = proj3d.proj_transform(p[:, 0], p[:, 1], p[:, 2], ax.get_proj())
     display = ax.transData.transform(np.column_stack([x, y]))
     height = scene.canvas.get_width_height()[1]
