@@ -62,8 +62,23 @@ def _run_one(argv: list, timeout: int) -> dict:
         err.write(traceback.format_exc())
     finally:
         signal.alarm(0)
-    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    return {"argv": argv, "status": status, "stdout": out.getvalue(), "stderr": err.getvalue(), "peak_mb": peak}
+    return {"argv": argv, "status": status, "stdout": out.getvalue(), "stderr": err.getvalue(), "peak_mb": _peak_mb()}
+
+
+def _peak_mb() -> float:
+    """This process's peak resident memory (MiB) since it started its program.
+
+    ``VmHWM`` of the new address space: ``ru_maxrss`` would also count the
+    pages of the forked test runner before ``exec`` (Linux keeps that maximum).
+    """
+    try:
+        with open("/proc/self/status") as status:
+            for line in status:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) / 1024
+    except OSError:
+        pass
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # macOS: bytes there, an upper bound anyway
 
 
 def _limits(memory: int, file_size):
@@ -80,8 +95,8 @@ def run_cases(cases, *, timeout: int = 60, memory_limit: int = MEMORY_LIMIT, fil
 
     ``file_size_limit`` (bytes) makes every larger write fail as a full disk does.
     Returns one dict per case: ``status`` (exit status, ``"timeout"`` or
-    ``"crash"``), ``stdout``, ``stderr``, ``peak_mb`` (the process's peak RSS
-    so far, MiB).
+    ``"crash"``), ``stdout``, ``stderr``, ``peak_mb`` (the subprocess's peak
+    resident memory so far, MiB: the largest of its cases up to this one).
     """
     environment = {**os.environ, "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
                    **(env or {})}
