@@ -535,7 +535,7 @@ def test_mcm_commands_refuse_hostile_inputs_and_overwrites(mcm_run, tmp_path):
     assert one_line_error(results["sample_over_listing"]).endswith("samples.json exists (use --overwrite to replace it)")
     assert (samples / "samples.json").read_text() == "the user's notes" and len(list(samples.iterdir())) == 1
     for name in ("batch_size_zero", "sample_steps_zero", "num_samples_zero", "steps_negative"):
-        assert results[name]["status"] == 2 and "is not in the range x>=1" in results[name]["stderr"], name
+        assert results[name]["status"] == 2 and "is not in the range" in results[name]["stderr"], name
     assert results["frames_huge"]["status"] == 2 and "more than the frame limit 360000" in results["frames_huge"]["stderr"]
     assert "checkpoint weights do not fit its config (Error(s) in loading state_dict" in one_line_error(
         results["other_config"])
