@@ -13,6 +13,7 @@ layout through :func:`motionkit.report.render`.
 from __future__ import annotations
 
 import contextlib
+import os
 import sys
 from pathlib import Path
 
@@ -22,6 +23,9 @@ from motionkit.evaluation.dance_metrics import DANCE_METRICS
 from motionkit.evaluation.dance_protocol import PROTOCOLS
 from motionkit.evaluation.speech_protocol import SPEECH_FIXES
 from motionkit.report import render
+
+from .options import POSITIVE
+from .output_paths import checked_output
 
 #: Derived from the registry: a new dance metric needs no edit here.
 DANCE_CHOICES = (*DANCE_METRICS, "all")
@@ -33,7 +37,7 @@ SPEECH_CHOICES = ("fgd", "bc", "l1div", "srgr", "face_mse", "face_lvd")
 def _t2m(embeddings, metrics, seed, replications) -> dict:
     if embeddings is None:
         raise click.ClickException("text-to-motion metrics need --embeddings FILE.npz (cached evaluator embeddings)")
-    if not Path(embeddings).is_file():
+    if not os.path.lexists(embeddings):  # anything else is named by the reader (a FIFO is not "not found")
         raise click.ClickException(f"embeddings file not found: {embeddings}")
     from motionkit.evaluation.t2m import evaluate_embeddings
 
@@ -86,6 +90,16 @@ def _speech(metrics, pred, gt, speech, fps, gt_split, fgd_weights, mean_vel, bod
                            mean_velocity=mean_vel, body_model=body_model, semantic_dir=semantic,
                            split=gt_split or "test", fps=fps, fixes=fixes, device=device,
                            details=fmt == "html")
+
+
+def _emit(text: str, out) -> None:
+    """The rendered result on stdout, or in ``out`` (atomically; ``out`` was checked before the scoring)."""
+    if out is None:
+        return click.echo(text)
+    from motionkit.io import save_text
+
+    save_text(out, text.rstrip("\n") + "\n")
+    click.echo(f"wrote {out}", err=True)
 
 
 def _write_speech_report(out, result) -> None:
@@ -141,7 +155,7 @@ def _with_speech_options(command):
 @click.option(
     "--music", type=click.Path(file_okay=False), help="Folder of .wav music or 60-FPS beat files (.npy/.txt)."
 )
-@click.option("--fps", type=float, default=20.0, show_default=True, help="Frame rate of the predictions.")
+@click.option("--fps", type=POSITIVE, default=20.0, show_default=True, help="Frame rate of the predictions.")
 @click.option(
     "--protocol",
     type=click.Choice(PROTOCOLS),
@@ -174,10 +188,12 @@ def _with_speech_options(command):
 )
 @click.option("--format", "fmt", type=click.Choice(["table", "json", "csv", "html"]), default="table", show_default=True,
               help="html: a self-contained report with plots, written to --out.")
-@click.option("--out", type=click.Path(dir_okay=False), help="File for --format html.")
+@click.option("--out", type=click.Path(dir_okay=False),
+              help="Write the result (any --format) to this file instead of stdout; required for html.")
+@click.option("--overwrite", is_flag=True, help="Replace --out if it exists.")
 @_with_speech_options
 def eval_command(metrics, pred, gt, music, fps, protocol, input_kind, gt_split, embeddings, seed, replications, fmt,
-                 out, task, speech, fgd_weights, mean_vel, body_model, semantic, fixes, device):
+                 out, overwrite, task, speech, fgd_weights, mean_vel, body_model, semantic, fixes, device):
     """Score generated motion: AIST++ dance metrics, text-to-motion metrics or co-speech metrics.
 
     \b
@@ -188,6 +204,8 @@ def eval_command(metrics, pred, gt, music, fps, protocol, input_kind, gt_split, 
     """
     if fmt == "html" and out is None:
         raise click.ClickException("--format html writes a file: give --out report.html")
+    if out is not None:
+        out = checked_output(out, overwrite=overwrite)  # before the (long) scoring
     if task == "speech":
         if music is not None or embeddings is not None:
             raise click.UsageError("--task speech reads speech with --audio DIR; --music and --embeddings are for "
@@ -197,7 +215,7 @@ def eval_command(metrics, pred, gt, music, fps, protocol, input_kind, gt_split, 
         if fmt == "html":
             _write_speech_report(out, result)
             return click.echo(f"wrote {out}", err=True)
-        return click.echo(render(result, fmt))
+        return _emit(render(result, fmt), out)
     speech_given = [name for name, value in (("--audio", speech), ("--fgd-weights", fgd_weights),
                                              ("--mean-vel", mean_vel), ("--body-model", body_model),
                                              ("--semantic", semantic), ("--fix", fixes)) if value]
@@ -227,6 +245,6 @@ def eval_command(metrics, pred, gt, music, fps, protocol, input_kind, gt_split, 
         write_html_report(out, result, pred_dir=pred, music_dir=music, fps=fps, protocol=protocol,
                           input_kind=input_kind)
         return click.echo(f"wrote {out}", err=True)
-    click.echo(render(result, fmt))
+    _emit(render(result, fmt), out)
     if result.get("info", {}).get("static_predictions"):  # also on the terminal, not only in info
         click.echo(f"warning: {result['info']['static_predictions']}", err=True)

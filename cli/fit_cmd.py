@@ -7,6 +7,7 @@ from pathlib import Path
 
 import click
 
+from .options import NON_NEGATIVE, POSITIVE
 from .output_paths import checked_output
 
 #: AIST++ pickles hold 60 FPS motion (``motionkit convert aist++`` expects it).
@@ -82,7 +83,7 @@ def fit() -> None:
 @fit.command("smpl")
 @click.argument("motion", type=click.Path(dir_okay=False))
 @click.argument("output", type=click.Path(dir_okay=False))
-@click.option("--fps", type=click.FloatRange(min=0, min_open=True), default=20.0, show_default=True,
+@click.option("--fps", type=POSITIVE, default=20.0, show_default=True,
               help="Frame rate of MOTION (HumanML3D: 20).")
 @click.option("--variant", type=click.Choice(["humanml3d", "fixed"]), default="humanml3d", show_default=True,
               help="Variant of 263 features (ignored for joints).")
@@ -90,11 +91,11 @@ def fit() -> None:
               help="SMPL model file (.pkl/.npz): rest joints and shape.")
 @click.option("--num-betas", type=click.IntRange(min=0), default=0, show_default=True,
               help="Shape coefficients to fit (needs --body-model).")
-@click.option("--smoothness", type=click.FloatRange(min=0), default=None,
+@click.option("--smoothness", type=NON_NEGATIVE, default=None,
               help="Deprecated, no effect: the fit is per frame (docs/export.md).")
 @click.option("--max-evaluations", type=click.IntRange(min=0), default=10, show_default=True,
               help="Newton steps at most on each frame the closed-form IK leaves more than 0.01 mm off.")
-@click.option("--max-error", type=click.FloatRange(min=0), default=None,
+@click.option("--max-error", type=NON_NEGATIVE, default=None,
               help="Fail (exit 1, OUTPUT not written) when a frame-joint error exceeds this many mm.")
 @click.option("--format", "fmt", type=click.Choice(["text", "json"]), default="text", show_default=True,
               help="json: the report (worst frame-joint error, frames above 10 mm and their ranges, ...) "

@@ -2,23 +2,23 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import click
+
+from .options import FINITE, POSITIVE
+from .output_paths import checked_output
 
 VIEW_CHOICES = ("iso", "front", "back", "left", "right", "top")
 
 
 def output_path(out: str, inputs, overwrite: bool) -> Path:
-    """The output file, refused when it exists (without --overwrite) or is one of the inputs."""
+    """The output file (:func:`~motionkit_cli.output_paths.checked_output`), never one of the inputs."""
     path = Path(out)
-    if path.is_symlink():
-        raise click.ClickException(f"{path} is a symbolic link; refusing to write through it")
-    if any(Path(i).resolve() == path.resolve() for i in inputs):
+    if not path.is_symlink() and any(Path(i).resolve() == path.resolve() for i in inputs):
         raise click.ClickException(f"output {path} is also an input; inputs are never overwritten")
-    if path.exists() and not overwrite:
-        raise click.ClickException(f"{path} exists; pass --overwrite to replace it")
-    return path
+    return checked_output(path, overwrite=overwrite)
 
 
 def input_files(inputs, ids) -> list[Path]:
@@ -31,7 +31,7 @@ def input_files(inputs, ids) -> list[Path]:
                 raise click.ClickException(f"{item} is a folder: name the clips to draw with --id")
             for clip in ids:
                 candidates = [item / sub / f"{clip}.npy" for sub in ("new_joint_vecs", "new_joints")]
-                found = next((c for c in candidates if c.is_file()), None)
+                found = next((c for c in candidates if os.path.lexists(c)), None)  # the reader names a FIFO
                 if found is None:
                     raise click.ClickException(f"no {clip}.npy in {item}/new_joint_vecs or {item}/new_joints")
                 files.append(found)
@@ -57,7 +57,7 @@ def motion_ticks(motion, fps: float) -> list[float]:
 @click.option("--out", "-o", required=True, type=click.Path(dir_okay=False),
               help="Output: .mp4 (H.264), .gif, or .png (filmstrip of --frames key frames).")
 @click.option("--id", "ids", multiple=True, help="Clip id in a converted folder (repeatable).")
-@click.option("--fps", type=float, default=20.0, show_default=True, help="Frame rate of the inputs (and the video).")
+@click.option("--fps", type=POSITIVE, default=20.0, show_default=True, help="Frame rate of the inputs (and the video).")
 @click.option("--input", "input_kind", type=click.Choice(["auto", "hml263", "joints"]), default="auto",
               show_default=True, help="What the files hold (auto: by shape).")
 @click.option("--view", type=click.Choice(VIEW_CHOICES), default="iso", show_default=True,
@@ -67,12 +67,12 @@ def motion_ticks(motion, fps: float) -> list[float]:
 @click.option("--size", "panel_pixels", type=click.IntRange(64, 2048), default=None,
               help="Pixels per square panel, a multiple of 16 (default: 480 for videos, 240 per filmstrip frame).")
 @click.option("--music", type=click.Path(dir_okay=False), help="Audio muxed into the .mp4 (any format ffmpeg reads).")
-@click.option("--music-offset", type=float, default=0.0, show_default=True,
+@click.option("--music-offset", type=FINITE, default=0.0, show_default=True,
               help="Music time (s) at the first frame; negative delays the music.")
 @click.option("--ticks", is_flag=True, help="Mix a click at every kinematic beat of the first motion into the music.")
 @click.option("--overlay", type=click.Path(dir_okay=False),
               help="Points drawn over the first motion: .npy (T, K, 3) metres or AIST++ keypoints3d .pkl (cm).")
-@click.option("--overlay-scale", type=float, default=1.0, show_default=True,
+@click.option("--overlay-scale", type=FINITE, default=1.0, show_default=True,
               help="Factor on the overlay points (0.01: cm to m; 1/smpl_scaling puts AIST++ keypoints on "
                    "converted joints).")
 @click.option("--title", "titles", multiple=True,
