@@ -313,3 +313,19 @@ def test_console_entry_point_exits_non_zero_when_anything_failed(corpus, convert
         main(["convert", "aist++", str(root), str(out), "--jobs", "1", "--quiet"])
     assert exit_info.value.code == 1
     assert "sequence(s) failed" in capsys.readouterr().err
+
+
+def test_a_fifo_as_a_music_track_is_named_not_reported_missing(tmp_path):
+    """Issue 21 #11: a FIFO where a music file is expected fails its clips as a FIFO, without hanging."""
+    import os
+
+    root = tmp_path / "aist"
+    info = make_aist_corpus(root, durations=(4.0, 4.0, 4.0), music=False, num_ignored=0)
+    music = tmp_path / "music"
+    music.mkdir()
+    for music_id in set(info["music_ids"].values()):
+        os.mkfifo(music / f"{music_id}.wav")
+    result = CliRunner().invoke(cli, ["convert", "aist++", str(root), str(tmp_path / "out"), "--quiet", "-j", "1",
+                                      "--music-dir", str(music)])
+    assert result.exit_code == 1, result.output
+    assert "not a regular file (a FIFO)" in result.output and "missing audio file" not in result.output

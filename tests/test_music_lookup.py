@@ -37,3 +37,21 @@ def test_look_alike_names_get_no_music(music_dir):
         find_music(music_dir, "take_01_dancer_02_main_v2")
     with pytest.raises(ParameterError, match="no music for"):
         find_music(music_dir, "xgPO_sBM_cAll_d10_mPO1_ch02")
+
+
+def test_a_special_file_as_music_is_refused_by_name_not_reported_missing(tmp_path):
+    """Issue 21 #11: a FIFO as --music, or as a clip's wav in the folder, is named as a FIFO when read."""
+    import os
+
+    from motionkit.evaluation.dance import beats_of_music
+
+    fifo = tmp_path / "song.wav"
+    os.mkfifo(fifo)
+    assert find_music(fifo, SEQUENCE) == fifo
+    folder = tmp_path / "music"
+    folder.mkdir()
+    os.mkfifo(folder / f"{SEQUENCE}.wav")
+    assert find_music(folder, SEQUENCE) == folder / f"{SEQUENCE}.wav"
+    for path in (fifo, folder / f"{SEQUENCE}.wav"):
+        with pytest.raises(ParameterError, match="not a regular file \\(a FIFO\\)"):
+            beats_of_music(path, "bailando", SEQUENCE)

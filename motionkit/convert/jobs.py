@@ -271,7 +271,7 @@ def track_job(state: RunState, track) -> TrackResult:
 
     result = TrackResult(track.key)
     path = Path(track.path)
-    if not path.is_file():
+    if not os.path.lexists(path):  # a FIFO or a device is there: sha256_file refuses it by name below
         result.error = f"missing audio file {track.path}"
         return result
     try:

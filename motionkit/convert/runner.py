@@ -32,6 +32,8 @@ of worker processes or on the order in which they finish.
 
 from __future__ import annotations
 
+import os
+
 import json
 import re
 import time
@@ -151,8 +153,9 @@ def _runnable(conversion: Conversion) -> tuple[list, list]:
     tracks = conversion.scan.tracks
     for clip in clips:  # a bad name or a missing audio file is known before any work
         _check_id(clip)
+        # Only what is not there at all: a FIFO or a device is refused by name when it is read.
         if clip.status == "pending" and clip.error is None and clip.track is not None \
-                and not Path(tracks[clip.track].path).is_file():
+                and not os.path.lexists(tracks[clip.track].path):
             clip.error = f"missing audio file {tracks[clip.track].path}"
     return clips, [c for c in clips if c.status == "pending" and c.error is None]
 

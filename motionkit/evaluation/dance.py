@@ -261,7 +261,9 @@ def find_music(music, clip_id: str) -> Path:
     file is preferred over the shared ``{music id}.wav``; a sequence's own file is not used for a
     motion generated for another music (``{name}_mPO1``)."""
     music_dir = Path(music)
-    if music_dir.is_file():
+    # Anything there that is not a folder is the user's file: a FIFO or a device is refused by
+    # name when it is read (motionkit.io), never reported as "no music".
+    if os.path.lexists(music_dir) and not music_dir.is_dir():
         return music_dir
     candidates = [clip_id]
     sequence, music_id = sequence_name_in(clip_id), music_id_of(clip_id)
@@ -274,7 +276,7 @@ def find_music(music, clip_id: str) -> Path:
         for suffix in (".wav",) + _BEAT_SUFFIXES:
             path = music_dir / f"{stem}{suffix}"
             tried.append(path.name)
-            if path.is_file():
+            if os.path.lexists(path):
                 return path
     raise ParameterError(f"no music for {clip_id!r} in {music_dir} (looked for {', '.join(tried)})")
 
