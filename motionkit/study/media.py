@@ -100,7 +100,7 @@ def _encode_both(scene, straight: Path, swapped: Path) -> None:
 def _mux_both(silent, outputs, music, *, duration: float, offset: float, folder: Path) -> None:
     """Mux the same music into both silent videos: decoded and cut once, one ffmpeg run for both
     (the sample handling of :func:`motionkit.viz.video.mux_audio`)."""
-    from ..viz.video import AUDIO_RATE, _run, _write_wav, decode_audio
+    from ..viz.video import AUDIO_RATE, run_ffmpeg, write_wav, decode_audio
 
     samples = decode_audio(music)
     start = int(round(offset * AUDIO_RATE))
@@ -109,12 +109,12 @@ def _mux_both(silent, outputs, music, *, duration: float, offset: float, folder:
     if samples.size == 0:
         raise ParameterError(f"{music}: no audio left after an offset of {offset} s")
     wav = folder / "music.wav"
-    _write_wav(wav, samples, AUDIO_RATE)
+    write_wav(wav, samples, AUDIO_RATE)
     args = ["-y", "-i", str(silent[0]), "-i", str(silent[1]), "-i", str(wav)]
     for index, out in enumerate(outputs):
         args += ["-map", f"{index}:v:0", "-map", "2:a:0", "-c:v", "copy", "-c:a", "aac", "-b:a", "160k",
                  "-map_metadata", "-1", "-f", "mp4", str(out)]
-    _run(args, f"muxing {music}")
+    run_ffmpeg(args, f"muxing {music}")
 
 
 def render_both_orders(left, right, straight, swapped, *, fps: float = 20.0, view: str = "iso",

@@ -88,7 +88,7 @@ def format_score(result: dict, fmt: str) -> str:
 def _chart(result: dict) -> str:
     from matplotlib.figure import Figure
 
-    from ..viz.html_report import _png_data_uri
+    from ..viz.html_report import png_data_uri
 
     rows = result["per_question"]
     figure = Figure(figsize=(1.6 + 1.5 * len(rows), 3.2), dpi=100)
@@ -103,7 +103,7 @@ def _chart(result: dict) -> str:
     ax.set_ylabel(f"win rate of {result['info']['method_a']} (%)")
     ax.set_title(f"{result['info']['method_a']} vs {result['info']['method_b']}", fontsize=10)
     figure.tight_layout()
-    return f'<img class="chart" alt="win rates with intervals" src="{_png_data_uri(figure)}">'
+    return f'<img class="chart" alt="win rates with intervals" src="{png_data_uri(figure)}">'
 
 
 def _cells(rows, *, files: bool = False) -> list:
@@ -131,11 +131,11 @@ def score_html(result: dict, *, title: str = "motionkit user study") -> str:
     import pandas as pd
 
     # The look of the evaluation report: its style, sorter, table and provenance helpers.
-    from ..viz.html_report import _SORTER, _STYLE, _provenance, _table
+    from ..viz.html_report import SORTABLE_TABLES_SCRIPT, REPORT_STYLE, html_table, provenance_of
 
     def table(rows, table_id, sortable=False, files=False, columns=None):
         frame = pd.DataFrame(_cells(rows, files=files), columns=columns)
-        return _table(frame, sortable=sortable, table_id=table_id)
+        return html_table(frame, sortable=sortable, table_id=table_id)
 
     info = result["info"]
     paper = [{f"Method (win rate vs {info['method_b']})": info["method_a"],
@@ -149,7 +149,7 @@ def score_html(result: dict, *, title: str = "motionkit user study") -> str:
     if result["invalid"]:
         body.append(table(result["invalid"], "invalid", files=True))
     body += ["<h2>Per clip</h2>", table(result["per_clip"], "per-clip", True)]
-    provenance = [{"setting": k, "value": str(v)} for k, v in _provenance(info).items()]
+    provenance = [{"setting": k, "value": str(v)} for k, v in provenance_of(info).items()]
     body += ["<h2>Provenance</h2>", table(provenance, "provenance")]
     return (f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8"><title>{html.escape(title)}</title>'
-            f"<style>{_STYLE}</style></head><body>\n" + "\n".join(body) + f"\n<script>{_SORTER}</script></body></html>\n")
+            f"<style>{REPORT_STYLE}</style></head><body>\n" + "\n".join(body) + f"\n<script>{SORTABLE_TABLES_SCRIPT}</script></body></html>\n")

@@ -21,9 +21,11 @@ import numpy as np
 
 from .. import __version__
 
-__all__ = ["html_report", "write_html_report"]
+__all__ = ["html_report", "write_html_report", "html_table", "png_data_uri", "provenance_of", "REPORT_STYLE",
+           "SORTABLE_TABLES_SCRIPT"]
 
-_STYLE = """
+#: The report's CSS (``eval --format html``, ``study score --format html``): one look for every report.
+REPORT_STYLE = """
 body{font-family:system-ui,Segoe UI,Helvetica,Arial,sans-serif;margin:24px;color:#222;max-width:1200px}
 h1{font-size:22px}h2{font-size:18px;border-bottom:1px solid #ccc;padding-bottom:4px;margin-top:28px}
 table{border-collapse:collapse;font-size:13px;margin:8px 0}th,td{border:1px solid #ccc;padding:3px 8px;text-align:right}
@@ -33,7 +35,7 @@ td:first-child,th:first-child{text-align:left}img{max-width:100%;border:1px soli
 """
 # Click a header to sort by that column (numbers before text); click again to reverse.
 # report.html#sort=bas opens it sorted by that column (and lets a headless browser test the sorter).
-_SORTER = """
+SORTABLE_TABLES_SCRIPT = """
 document.querySelectorAll('table.sortable').forEach(function(t){
  t.querySelectorAll('th').forEach(function(th,i){th.addEventListener('click',function(){
   var body=t.tBodies[0],rows=Array.from(body.rows),asc=th.dataset.asc!=='1';th.dataset.asc=asc?'1':'0';
@@ -46,7 +48,8 @@ if(wanted){document.querySelectorAll('table.sortable th').forEach(function(th){
 """
 
 
-def _png_data_uri(figure_or_rgba) -> str:
+def png_data_uri(figure_or_rgba) -> str:
+    """A matplotlib figure (80 dpi) or an RGBA array as a ``data:image/png;base64,...`` URI."""
     buffer = io.BytesIO()
     if isinstance(figure_or_rgba, np.ndarray):
         from matplotlib.image import imsave
@@ -57,7 +60,9 @@ def _png_data_uri(figure_or_rgba) -> str:
     return "data:image/png;base64," + base64.b64encode(buffer.getvalue()).decode("ascii")
 
 
-def _table(frame, *, sortable: bool, table_id: str) -> str:
+def html_table(frame, *, sortable: bool, table_id: str) -> str:
+    """A pandas DataFrame as an escaped HTML table (floats to 4 decimals; ``sortable``: by
+    :data:`SORTABLE_TABLES_SCRIPT`)."""
     classes = ["sortable"] if sortable else []
     return frame.to_html(index=False, table_id=table_id, classes=classes, border=0, na_rep="nan",
                          float_format=lambda v: f"{v:.4f}")
@@ -72,7 +77,8 @@ def _version(distribution: str) -> str:
         return "not installed"
 
 
-def _provenance(info: dict) -> dict:
+def provenance_of(info: dict) -> dict:
+    """The provenance block of a report: ``info`` plus the motionkit and library versions and the time."""
     block = {str(k): v for k, v in (info or {}).items()}
     block["motionkit"] = __version__
     names = ("numpy", "scipy", "librosa", "matplotlib")
@@ -98,9 +104,9 @@ def _sequence_section(clip: str, path: Path, *, music_dir, fps, protocol, input_
         if music not in beat_cache:
             beat_cache[music] = beats_of_music_file(music, protocol=protocol, clip_id=clip)
         figure = plot_beats(beat_alignment(joints, beat_cache[music], protocol=protocol), title=clip)
-        parts.append(f'<img class="beats" alt="beat alignment of {html.escape(clip)}" src="{_png_data_uri(figure)}">')
+        parts.append(f'<img class="beats" alt="beat alignment of {html.escape(clip)}" src="{png_data_uri(figure)}">')
     strip = render_filmstrip(load_motion(path, fps=fps, kind=input_kind), None, count=6, fps=fps, panel_pixels=160)
-    parts.append(f'<img class="filmstrip" alt="filmstrip of {html.escape(clip)}" src="{_png_data_uri(strip)}">')
+    parts.append(f'<img class="filmstrip" alt="filmstrip of {html.escape(clip)}" src="{png_data_uri(strip)}">')
     parts.append("</div>")
     return "\n".join(parts)
 
@@ -134,11 +140,11 @@ def html_report(
     import pandas as pd
 
     summary = pd.DataFrame(list(result.get("summary", {}).items()), columns=["metric", "value"])
-    body = [f"<h1>{html.escape(title)}</h1>", "<h2>Summary</h2>", _table(summary, sortable=False, table_id="summary")]
+    body = [f"<h1>{html.escape(title)}</h1>", "<h2>Summary</h2>", html_table(summary, sortable=False, table_id="summary")]
     rows = result.get("per_sequence") or []
     if rows:
         body += ["<h2>Per sequence</h2>", '<p class="small">Click a column header to sort.</p>',
-                 _table(pd.DataFrame([_cells(row) for row in rows]), sortable=True, table_id="per-sequence")]
+                 html_table(pd.DataFrame([_cells(row) for row in rows]), sortable=True, table_id="per-sequence")]
     files = _prediction_files(pred_dir)
     shown = [row["id"] for row in rows if row.get("id") in files][:max_sequences]
     if shown:
@@ -151,15 +157,15 @@ def html_report(
     if figures:
         body.append("<h2>Beats</h2>")
         body += [f'<div class="seq" id="beats-{html.escape(clip)}"><h3>{html.escape(clip)}</h3>'
-                 + "".join(f'<img class="beats" alt="beats of {html.escape(clip)}" src="{_png_data_uri(f)}">'
+                 + "".join(f'<img class="beats" alt="beats of {html.escape(clip)}" src="{png_data_uri(f)}">'
                            for f in clip_figures) + "</div>"
                  for clip, clip_figures in list(figures.items())[:max_sequences]]
-    provenance = pd.DataFrame([(k, str(v)) for k, v in _provenance(result.get("info", {})).items()],
+    provenance = pd.DataFrame([(k, str(v)) for k, v in provenance_of(result.get("info", {})).items()],
                               columns=["setting", "value"])
-    body += ["<h2>Provenance</h2>", _table(provenance, sortable=False, table_id="provenance")]
+    body += ["<h2>Provenance</h2>", html_table(provenance, sortable=False, table_id="provenance")]
     return (f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8"><title>{html.escape(title)}</title>'
-            f"<style>{_STYLE}</style></head><body>\n" + "\n".join(body)
-            + f"\n<script>{_SORTER}</script></body></html>\n")
+            f"<style>{REPORT_STYLE}</style></head><body>\n" + "\n".join(body)
+            + f"\n<script>{SORTABLE_TABLES_SCRIPT}</script></body></html>\n")
 
 
 def _cells(row: dict) -> dict:

@@ -18,7 +18,7 @@ import numpy as np
 from ..exceptions import MissingDependencyError, ParameterError
 from ..io import atomic_output
 
-__all__ = ["ffmpeg_exe", "frame_writer", "mux_audio", "decode_audio", "audio_duration"]
+__all__ = ["ffmpeg_exe", "frame_writer", "mux_audio", "decode_audio", "audio_duration", "run_ffmpeg", "write_wav"]
 
 AUDIO_RATE = 44100
 
@@ -52,7 +52,9 @@ def frame_writer(path: Path, size: tuple[int, int], fps: float):
     return writer
 
 
-def _run(args: list, what: str) -> bytes:
+def run_ffmpeg(args: list, what: str) -> bytes:
+    """Run imageio-ffmpeg's ffmpeg with ``args``; its stdout, or a ``ParameterError`` naming ``what``
+    with ffmpeg's last line of stderr."""
     result = subprocess.run([ffmpeg_exe(), "-nostdin", "-hide_banner", *args], capture_output=True)
     if result.returncode != 0:
         message = result.stderr.decode("utf-8", "replace").strip().splitlines()
@@ -88,7 +90,7 @@ def decode_audio(path, *, rate: int = AUDIO_RATE, offset: float = 0.0, duration=
     # A span is what a video shows (its length bounded by its motion's frames); a whole track
     # is decoded one second past the limit, to tell "longer than the limit" from "exactly it".
     span = limit + 1.0 if duration is None else float(duration)
-    raw = _run(["-ss", f"{max(float(offset), 0.0):.6f}", "-t", f"{span:.6f}", "-i", str(path), "-vn", "-f", "f32le",
+    raw = run_ffmpeg(["-ss", f"{max(float(offset), 0.0):.6f}", "-t", f"{span:.6f}", "-i", str(path), "-vn", "-f", "f32le",
                 "-ac", "1", "-ar", str(rate), "-"], f"{path}")
     samples = np.frombuffer(raw, dtype=np.float32)
     if duration is None and samples.shape[0] > limit * rate:
@@ -101,7 +103,8 @@ def audio_duration(path) -> float:
     return decode_audio(path).shape[0] / AUDIO_RATE
 
 
-def _write_wav(path: Path, samples: np.ndarray, rate: int) -> None:
+def write_wav(path: Path, samples: np.ndarray, rate: int) -> None:
+    """Write ``samples`` (N,) or (N, channels), clipped to [-1, 1], as a float32 WAV at ``rate`` Hz."""
     from scipy.io import wavfile
 
     wavfile.write(str(path), rate, np.clip(samples, -1.0, 1.0).astype(np.float32))
@@ -138,6 +141,6 @@ def mux_audio(video: Path, music, out: Path, *, duration: float, offset: float =
         samples = 0.7 * samples + tick_track(samples.shape[0], ticks)
     with tempfile.TemporaryDirectory(prefix="motionkit-audio-") as folder:
         wav = Path(folder) / "audio.wav"
-        _write_wav(wav, samples, AUDIO_RATE)
-        _run(["-y", "-i", str(video), "-i", str(wav), "-map", "0:v:0", "-map", "1:a:0", "-c:v", "copy",
+        write_wav(wav, samples, AUDIO_RATE)
+        run_ffmpeg(["-y", "-i", str(video), "-i", str(wav), "-map", "0:v:0", "-map", "1:a:0", "-c:v", "copy",
               "-c:a", "aac", "-b:a", "160k", "-f", "mp4", str(out)], f"muxing {music}")
