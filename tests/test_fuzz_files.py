@@ -372,7 +372,8 @@ def test_mutated_files_in_folders_fail_by_name(demo, tmp_path):
         ["motionkit", "eval", "--pred", pred, "--format", "html", "--out", tmp_path / "r.html", "--metric", "fid_k",
          "--gt", demo / "out"],
         ["motionkit", "convert", "humanml3d", tmp_path / "hml_out", "--amass", hml / "amass", "--index",
-         hml / "index.csv", "--texts", hml / "texts", "--body-models", hml / "models", "--no-mirror", "-j", "1", "-q"],
+         hml / "index.csv", "--texts", hml / "texts", "--body-models", hml / "models", "--no-mirror", "-j", "1", "-q",
+         "--allow-empty-split"],
         ["mcm", "train", "--data", data, "--stage", "text", "--steps", "1", "--out", tmp_path / "m.pt"],
     ], timeout=120)
     assert mirror["status"] == 1 and f"1 mirrored, 0 already done, {len(FILE_MUTATIONS)} failed" in mirror["stderr"]

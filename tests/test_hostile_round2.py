@@ -131,7 +131,8 @@ def bomb(tmp_path_factory):
 
 def _humanml3d_args(inputs, out, index):
     return ["motionkit", "convert", "humanml3d", out, "--amass", inputs / "amass", "--index", index,
-            "--texts", inputs / "texts", "--body-models", inputs / "body_models", "--no-mirror", "-j", "1", "-q"]
+            "--texts", inputs / "texts", "--body-models", inputs / "body_models", "--no-mirror", "-j", "1", "-q",
+            "--allow-empty-split"]  # no --splits on purpose: the hostile files are the point
 
 
 def test_convert_humanml3d_hostile_index_sources_and_captions(test_data_dir, tmp_path, bomb):

@@ -23,7 +23,8 @@ def beat2(tmp_path_factory):
 
     root = tmp_path_factory.mktemp("beat2")
     make_beat2_corpus(root / "beat_english_v2.0.0", CLIPS, SPEECH_WAV)
-    run_conversion(beat_conversion(root / "beat_english_v2.0.0", root / "out"), jobs=1)
+    # Two clips cannot fill train, val and test: the empty val split is asked for.
+    run_conversion(beat_conversion(root / "beat_english_v2.0.0", root / "out"), jobs=1, allow_empty_split=True)
     return root
 
 
