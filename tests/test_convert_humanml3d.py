@@ -277,3 +277,18 @@ def test_real_amass_file_end_to_end_with_the_fixes(amass_dir, build_dir, tmp_pat
     assert features.shape == (17, 263) and np.all(np.isfinite(features))
     assert np.load(out / "new_joint_vecs" / "M000000.npy").shape == (17, 263)
     assert "right/ADJ" in (out / "texts" / "M000000.txt").read_text()
+
+
+def test_rerun_with_another_option_redoes_every_clip(converted, build_dir, tmp_path):
+    """A done clip is resumed only for the same options: --fix-downsampling changes every 59.94-FPS clip."""
+    out = tmp_path / "out"
+    shutil.copytree(converted, out, symlinks=True)
+    result = _convert(build_dir / "inputs", out, "--raw-joints", "--fix-downsampling")
+    assert result.exit_code == 0, result.output
+    assert "(22 new, 0 resumed)" in result.output
+    row = {row.name: row for row in read_index_csv(build_dir / "inputs" / "index.csv")}["000002"]
+    window = (row.end_frame - row.start_frame) * 2 / 59.94  # seconds the 59.94-FPS reference clip spans
+    before, after = np.load(converted / "joints" / "000002.npy"), np.load(out / "joints" / "000002.npy")
+    assert len(before) == 20 and len(after) == round(window * 20)
+    np.testing.assert_array_equal(after[0], before[0])  # the same first instant (source frame 10)
+    assert json.loads((out / "manifest.json").read_text())["options"]["fix_downsampling"] is True
