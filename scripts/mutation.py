@@ -43,10 +43,14 @@ from pathlib import Path
 REPO_ROOT = Path(__file__).resolve().parents[1]
 EQUIVALENTS_FILE = REPO_ROOT / "scripts" / "mutation_equivalents.json"
 MCM_ROOT = Path("models/mcm")
+CLI_PACKAGE = "motionkit_cli"
 
-#: Module (relative to motionkit/ or to models/mcm/src/mcm/) -> the test files
-#: that exercise it.  mutmut narrows these further to the tests that reach the
-#: mutated function.  The MCM training tests are left out (minutes per mutant).
+#: Module (relative to motionkit/, to models/mcm/src/mcm/ as ``mcm/...``, or the CLI package
+#: ``motionkit_cli`` as ``cli/...``) -> the test files that exercise it (missing files are
+#: skipped).  mutmut narrows these further to the tests that reach the mutated function.
+#: The MCM training tests are left out (minutes per mutant).  Modules with no mutant at all
+#: (``exceptions.py``, ``folder_layout.py``, ``audio/constants.py``, the re-export modules
+#: ``convert/audio.py`` / ``demo.py`` / ``pool.py`` and the ``__init__.py`` files) are not listed.
 MODULES: dict[str, list[str]] = {
     "features/layout.py": ["tests/test_layout_stats.py", "tests/test_hml263.py", "tests/test_pinned_features.py",
                            "tests/test_pinned_merged.py"],
@@ -94,6 +98,111 @@ MODULES: dict[str, list[str]] = {
     "mcm/diffusion.py": ["tests/test_mcm_diffusion.py", "tests/test_pinned_diffusion.py"],
     "mcm/layers.py": ["tests/test_mcm_model.py", "tests/test_pinned_model.py"],
     "mcm/model.py": ["tests/test_mcm_model.py", "tests/test_pinned_model.py", "tests/test_pinned_round3_mcm.py"],
+    # --- Outside the numerical core (issue 25).  Selections of in-process tests; the subprocess /
+    # video / training tests are left out where a faster file pins the same code (seconds per
+    # mutant are recorded in each result: "seconds" / mutants).
+    "metrics/validation.py": ["tests/test_pinned_round3_metrics.py", "tests/test_t2m_metrics.py",
+                              "tests/test_pinned_metrics.py"],
+    "io.py": ["tests/test_hostile_io.py", "tests/test_hostile_pickle.py", "tests/test_pinned_round3_pickle.py",
+              "tests/test_pinned_body.py", "tests/test_pinned_round3_body.py", "tests/test_hostile_eval.py",
+              "tests/test_body_model_files.py", "tests/test_pinned_round4_io.py"],
+    "util.py": ["tests/test_pinned_metrics.py", "tests/test_pinned_round3_metrics.py", "tests/test_pinned_features.py",
+                "tests/test_pinned_round3_features.py", "tests/test_hostile_values.py", "tests/test_pinned_batch.py",
+                "tests/test_pinned_beats.py", "tests/test_pinned_resample.py", "tests/test_pinned_round4_util.py"],
+    "aist_names.py": ["tests/test_aist_names.py", "tests/test_pinned_beats.py", "tests/test_convert_mirror.py",
+                      "tests/test_pinned_round4_dance.py", "tests/test_pinned_round4_util.py"],
+    "parallel.py": ["tests/test_parallel.py", "tests/test_pinned_batch.py", "tests/test_pinned_round3_batch.py",
+                    "tests/test_pinned_round4_util.py"],
+    "report.py": ["tests/test_pinned_round4_report.py", "tests/test_t2m_evaluation.py", "tests/test_hostile_eval.py"],
+    "skeleton.py": ["tests/test_skeleton.py", "tests/test_hml263.py"],
+    "rotations.py": ["tests/test_rotations.py", "tests/test_pinned_features.py", "tests/test_pinned_body.py",
+                     "tests/test_body_fk.py"],
+    "_array_api.py": ["tests/test_features_torch.py", "tests/test_pinned_round3_hml263_api.py",
+                      "tests/test_pinned_merged.py", "tests/test_resample.py", "tests/test_pinned_resample.py"],
+    "synthetic.py": ["tests/test_hml263.py", "tests/test_hml263_degenerate.py", "tests/test_parallel.py",
+                     "tests/test_aist_names.py", "tests/test_pinned_round4_util.py"],
+    "audio/features.py": ["tests/test_convert_aistpp.py", "tests/test_convert_texts.py", "tests/test_convert_mirror.py"],
+    "features/bounds.py": ["tests/test_dance_features.py", "tests/test_pinned_metrics.py",
+                           "tests/test_pinned_round3_metrics.py", "tests/test_hostile_values.py",
+                           "tests/test_pinned_round3_features.py"],
+    "body/warm_start.py": ["tests/test_body_fit.py"],
+    "body/fit_torch.py": ["tests/test_body_fit.py"],
+    "body/fit.py": ["tests/test_body_fit.py"],
+    "viz/scene.py": ["tests/test_pinned_round4_pictures.py", "tests/test_viz_pictures.py", "tests/test_pinned_round4_viz.py"],
+    "viz/motion_input.py": ["tests/test_viz_pictures.py", "tests/test_viz_plots.py",
+                            "tests/test_pinned_round4_pictures.py", "tests/test_pinned_round4_viz.py"],
+    "viz/render.py": ["tests/test_viz_pictures.py", "tests/test_pinned_round4_viz.py"],
+    "viz/video.py": ["tests/test_viz_pictures.py", "tests/test_pinned_round4_viz.py"],
+    "viz/beats_plot.py": ["tests/test_viz_plots.py", "tests/test_viz_report.py", "tests/test_pinned_round4_viz.py"],
+    "viz/features_plot.py": ["tests/test_viz_plots.py", "tests/test_pinned_round4_viz.py"],
+    "viz/html_report.py": ["tests/test_viz_report.py", "tests/test_pinned_round4_viz.py"],
+    "export/bvh.py": ["tests/test_export_bvh.py", "tests/test_pinned_round4_pictures.py", "tests/test_hostile_io.py"],
+    "export/mesh.py": ["tests/test_export_mesh.py", "tests/test_pinned_round4_export.py"],
+    "export/motion_files.py": ["tests/test_export_mesh.py", "tests/test_export_bvh.py", "tests/test_hostile_io.py",
+                               "tests/test_pinned_round4_export.py"],
+    "export/smpl_params.py": ["tests/test_export_mesh.py", "tests/test_pinned_round4_export.py"],
+    "evaluation/dance_protocol.py": ["tests/test_pinned_round4_dance.py", "tests/test_dance_eval.py",
+                                     "tests/test_hostile_eval.py", "tests/test_viz_plots.py"],
+    "evaluation/dance.py": ["tests/test_dance_eval.py", "tests/test_hostile_eval.py", "tests/test_pinned_round4_dance.py",
+                            "tests/test_dance_registry.py", "tests/test_aist_names.py"],
+    "evaluation/dance_metrics.py": ["tests/test_dance_registry.py", "tests/test_dance_eval.py",
+                                    "tests/test_hostile_eval.py", "tests/test_pinned_round4_dance.py"],
+    "evaluation/t2m.py": ["tests/test_t2m_evaluation.py", "tests/test_hostile_eval.py"],
+    "t2m/evaluator.py": ["tests/test_t2m_evaluator.py"],
+    "t2m/networks.py": ["tests/test_t2m_evaluator.py"],
+    "t2m/text.py": ["tests/test_t2m_evaluator.py"],
+    "t2m/_torch.py": ["tests/test_t2m_evaluator.py"],
+    "data/captions.py": ["tests/test_data_reader.py", "tests/test_convert_texts.py", "tests/test_pinned_round4_data.py"],
+    "data/folder.py": ["tests/test_data_reader.py", "tests/test_convert_aistpp.py", "tests/test_pinned_round4_data.py"],
+    "data/normalization.py": ["tests/test_data_reader.py", "tests/test_features_torch.py",
+                              "tests/test_pinned_round4_data.py"],
+    "data/windows.py": ["tests/test_data_reader.py", "tests/test_pinned_round4_data.py"],
+    "convert/staging.py": ["tests/test_pinned_round4_convert.py", "tests/test_convert_safety.py"],
+    "convert/jobs.py": ["tests/test_pinned_round4_convert.py", "tests/test_convert_aistpp.py",
+                        "tests/test_convert_safety.py", "tests/test_convert_humanml3d.py"],
+    "convert/runner.py": ["tests/test_convert_aistpp.py", "tests/test_convert_safety.py",
+                          "tests/test_pinned_round4_convert.py"],
+    "convert/output_folder.py": ["tests/test_convert_safety.py", "tests/test_convert_aistpp.py"],
+    "convert/summary_files.py": ["tests/test_convert_aistpp.py", "tests/test_convert_safety.py",
+                                 "tests/test_convert_humanml3d.py"],
+    "convert/scan_helpers.py": ["tests/test_convert_aistpp.py", "tests/test_convert_beat2.py",
+                                "tests/test_convert_safety.py"],
+    "convert/dataset.py": ["tests/test_convert_aistpp.py", "tests/test_convert_beat2.py"],
+    "convert/aistpp.py": ["tests/test_convert_aistpp.py", "tests/test_convert_safety.py", "tests/test_convert_mirror.py"],
+    "convert/amass.py": ["tests/test_convert_humanml3d.py", "tests/test_body_smplh.py"],
+    "convert/humanml3d.py": ["tests/test_convert_humanml3d.py"],
+    "convert/beat2.py": ["tests/test_convert_beat2.py"],
+    "convert/textgrid.py": ["tests/test_convert_texts.py", "tests/test_convert_beat2.py"],
+    "convert/texts.py": ["tests/test_convert_texts.py", "tests/test_convert_aistpp.py"],
+    "convert/mirroring.py": ["tests/test_convert_mirroring_wrapper.py", "tests/test_convert_mirror.py"],
+    # The CLI (package motionkit_cli): CliRunner tests, in process.
+    "cli/main.py": ["tests/test_hostile_eval.py", "tests/test_dance_eval.py"],
+    "cli/entry.py": ["tests/test_hostile_eval.py", "tests/test_dance_eval.py", "tests/test_convert_safety.py"],
+    "cli/output_paths.py": ["tests/test_export_bvh.py", "tests/test_export_mesh.py", "tests/test_hostile_io.py"],
+    "cli/eval_cmd.py": ["tests/test_dance_eval.py", "tests/test_hostile_eval.py", "tests/test_t2m_evaluation.py"],
+    "cli/convert_cmd.py": ["tests/test_convert_aistpp.py", "tests/test_convert_humanml3d.py",
+                           "tests/test_convert_beat2.py", "tests/test_convert_mirror.py"],
+    "cli/humanml3d_cmd.py": ["tests/test_convert_humanml3d.py"],
+    "cli/export_cmd.py": ["tests/test_export_mesh.py", "tests/test_export_bvh.py", "tests/test_hostile_io.py"],
+    "cli/fit_cmd.py": ["tests/test_export_mesh.py"],
+    "cli/features_cmd.py": ["tests/test_cli_features.py", "tests/test_hml263_degenerate.py", "tests/test_mirror.py"],
+    "cli/mirror_cmd.py": ["tests/test_mirror.py"],
+    "cli/render_cmd.py": ["tests/test_viz_cli.py"],
+    "cli/plot_cmd.py": ["tests/test_viz_cli.py"],
+    "cli/demo_cmd.py": ["tests/test_demo.py"],
+    # models/mcm outside the model core.  The training / long-form tests take minutes each; the
+    # pinned file holds fast value tests of the same functions.
+    "mcm/longform.py": ["tests/test_pinned_round4_mcm.py", "tests/test_mcm_longform.py"],
+    "mcm/sample.py": ["tests/test_pinned_round4_mcm.py", "tests/test_mcm_demo.py"],
+    "mcm/checkpoint.py": ["tests/test_pinned_round4_mcm.py", "tests/test_mcm_scaling.py"],
+    "mcm/config.py": ["tests/test_pinned_round4_mcm.py", "tests/test_mcm_model.py", "tests/test_pinned_round3_mcm.py"],
+    "mcm/text.py": ["tests/test_mcm_text.py", "tests/test_pinned_round4_mcm.py"],
+    "mcm/geometry_loss.py": ["tests/test_geometry_loss.py"],
+    "mcm/eval_aist.py": ["tests/test_mcm_eval_aist.py"],
+    "mcm/eval_t2m.py": ["tests/test_mcm_eval_t2m.py"],
+    "mcm/synthetic.py": ["tests/test_geometry_loss.py", "tests/test_pinned_round4_mcm.py"],
+    "mcm/cli.py": ["tests/test_mcm_cospeech.py", "tests/test_mcm_eval_aist.py"],
+    "mcm/train.py": ["tests/test_mcm_scaling.py", "tests/test_mcm_cospeech.py"],
 }
 
 #: Extra environment of a module's runs.  The compiled loops run as plain Python
@@ -109,9 +218,16 @@ SINGLE_THREAD_ENV = {
 
 
 def _layout(module: str) -> tuple[Path, str, list[str]]:
-    """(project dir inside the copy, mutmut source path, path to mutate) of one module."""
+    """(project dir inside the copy, mutmut source path, path to mutate) of one module.
+
+    ``cli/...`` is the package ``motionkit_cli`` (``package-dir`` in pyproject.toml): the copy
+    holds it a second time under that name, so that the tests' ``import motionkit_cli`` finds
+    the mutated copy before the editable install's mapping to the checkout's ``cli/``.
+    """
     if module.startswith("mcm/"):
         return MCM_ROOT, "src", [f"src/{module}"]
+    if module.startswith("cli/"):
+        return Path("."), CLI_PACKAGE, [f"{CLI_PACKAGE}/{module.removeprefix('cli/')}"]
     return Path("."), "motionkit", [f"motionkit/{module}"]
 
 
@@ -141,11 +257,17 @@ def _prepare(module: str, workdir: Path) -> Path:
     if shared.is_dir():
         (copy / "shared").symlink_to(shared)
     project, source, only = _layout(module)
+    if source == CLI_PACKAGE:
+        shutil.copytree(copy / "cli", copy / CLI_PACKAGE)
     tests = [t for t in MODULES[module] if (copy / project / t).is_file()]
+    # Beside tests/ (mutmut's default): the root conftest.py (one torch thread) and cli/, which
+    # a few tests import as ``cli.main``.
+    also_copy = [name for name in ("conftest.py", "cli") if (copy / project / name).exists()]
     config = [
         "[mutmut]",
         f"source_paths = {source}",
         "only_mutate = " + "\n    ".join(only),
+        *(["also_copy = " + "\n    ".join(also_copy)] if also_copy else []),
         "pytest_add_cli_args_test_selection = " + "\n    ".join(tests),
         # One argument per line: mutmut passes a one-line value to pytest as a single argument.
         # mutmut_worker_hits credits tests with what their worker processes run (see that file).
