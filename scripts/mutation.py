@@ -192,9 +192,12 @@ MODULES: dict[str, list[str]] = {
     "cli/demo_cmd.py": ["tests/test_demo.py"],
     # models/mcm outside the model core.  The training / long-form tests take minutes each; the
     # pinned file holds fast value tests of the same functions.
-    "mcm/longform.py": ["tests/test_pinned_round4_mcm.py", "tests/test_mcm_longform.py"],
-    "mcm/sample.py": ["tests/test_pinned_round4_mcm.py", "tests/test_mcm_demo.py"],
-    "mcm/checkpoint.py": ["tests/test_pinned_round4_mcm.py", "tests/test_mcm_scaling.py"],
+    "mcm/longform.py": ["tests/test_pinned_round4_mcm.py",
+                        "tests/test_mcm_longform.py::test_plan_covers_the_motion_exactly",
+                        "tests/test_mcm_longform.py::test_inpainting_makes_the_overlaps_one_trajectory",
+                        "tests/test_mcm_longform.py::test_linear_blend_fades_the_previous_tail_out"],
+    "mcm/sample.py": ["tests/test_pinned_round4_mcm.py"],
+    "mcm/checkpoint.py": ["tests/test_pinned_round4_mcm.py"],
     "mcm/config.py": ["tests/test_pinned_round4_mcm.py", "tests/test_mcm_model.py", "tests/test_pinned_round3_mcm.py"],
     "mcm/text.py": ["tests/test_mcm_text.py", "tests/test_pinned_round4_mcm.py"],
     "mcm/geometry_loss.py": ["tests/test_geometry_loss.py"],
@@ -259,7 +262,8 @@ def _prepare(module: str, workdir: Path) -> Path:
     project, source, only = _layout(module)
     if source == CLI_PACKAGE:
         shutil.copytree(copy / "cli", copy / CLI_PACKAGE)
-    tests = [t for t in MODULES[module] if (copy / project / t).is_file()]
+    # An entry may name one test (``path::name``): the fast tests of a file whose others take minutes.
+    tests = [t for t in MODULES[module] if (copy / project / t.partition("::")[0]).is_file()]
     # Beside tests/ (mutmut's default): the root conftest.py (one torch thread) and cli/, which
     # a few tests import as ``cli.main``.
     also_copy = [name for name in ("conftest.py", "cli") if (copy / project / name).exists()]
