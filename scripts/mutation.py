@@ -111,8 +111,11 @@ MODULES: dict[str, list[str]] = {
                 "tests/test_pinned_beats.py", "tests/test_pinned_resample.py", "tests/test_pinned_round4_util.py"],
     "aist_names.py": ["tests/test_aist_names.py", "tests/test_pinned_beats.py", "tests/test_convert_mirror.py",
                       "tests/test_pinned_round4_dance.py", "tests/test_pinned_round4_util.py"],
-    "parallel.py": ["tests/test_parallel.py", "tests/test_pinned_batch.py", "tests/test_pinned_round3_batch.py",
-                    "tests/test_pinned_round4_util.py"],
+    # Not test_parallel.py's featurisation test nor test_pinned_batch.py: 10-40 s per mutant (the
+    # numba kernels compiled again in every worker of the mutated copy).
+    "parallel.py": ["tests/test_pinned_round4_util.py", "tests/test_pinned_round3_batch.py",
+                    "tests/test_parallel.py::test_results_in_order_in_process_and_in_a_pool",
+                    "tests/test_parallel.py::test_a_crashed_worker_fails_only_its_item"],
     "report.py": ["tests/test_pinned_round4_report.py", "tests/test_t2m_evaluation.py", "tests/test_hostile_eval.py"],
     "skeleton.py": ["tests/test_skeleton.py", "tests/test_hml263.py"],
     "rotations.py": ["tests/test_rotations.py", "tests/test_pinned_features.py", "tests/test_pinned_body.py",

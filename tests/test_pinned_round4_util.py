@@ -197,3 +197,100 @@ def test_sha256_file_reads_past_the_first_block(tmp_path):
     (tmp_path / "empty").write_bytes(b"")
     assert sha256_file(tmp_path / "big") == hashlib.sha256(data).hexdigest()
     assert sha256_file(str(tmp_path / "empty")) == hashlib.sha256(b"").hexdigest()
+
+
+# -- motionkit.parallel.map_jobs: where each item runs, what its worker is, what a crash leaves --
+
+import contextlib  # noqa: E402
+import os  # noqa: E402
+import signal  # noqa: E402
+import sys  # noqa: E402
+import threading  # noqa: E402
+
+from motionkit import parallel  # noqa: E402
+from motionkit.parallel import WorkerCrash, map_jobs  # noqa: E402
+
+CRASH_MESSAGE = "the worker process died while converting this file (crash, signal or out of memory)"
+
+
+def _worker_facts(state, item):
+    """What the job sees: its state, its process, its BLAS threads, SIGINT, the watchdog."""
+    from threadpoolctl import threadpool_info
+
+    threads = {entry["num_threads"] for entry in threadpool_info()}
+    watchdog = any(t.name == "motionkit-parent-watchdog" and t.daemon for t in threading.enumerate())
+    return {"state": state, "item": item, "pid": os.getpid(), "blas": threads,
+            "sigint_ignored": signal.getsignal(signal.SIGINT) == signal.SIG_IGN, "watchdog": watchdog}
+
+
+def _crash_on(state, item):
+    if item in state:
+        os.kill(os.getpid(), signal.SIGKILL)
+    return item * 10
+
+
+class _Progress:
+    def __init__(self):
+        self.calls, self.updates = [], 0
+
+    @contextlib.contextmanager
+    def __call__(self, total, label):
+        self.calls.append((total, label))
+        yield self
+
+    def update(self, n):
+        self.updates += n
+
+
+def test_no_items_no_progress_bar():
+    progress = _Progress()
+    assert map_jobs(_worker_facts, [], state=1, jobs=2, progress=progress) == []
+    assert progress.calls == []
+
+
+def test_one_job_runs_here_with_one_blas_thread_and_counts_every_item():
+    progress = _Progress()
+    facts = map_jobs(_worker_facts, ["a", "b", "c"], state={"s": 1}, jobs=1, progress=progress, label="clips")
+    assert [f["item"] for f in facts] == ["a", "b", "c"] and all(f["state"] == {"s": 1} for f in facts)
+    assert {f["pid"] for f in facts} == {os.getpid()} and all(f["blas"] <= {1} for f in facts)
+    assert progress.calls == [(3, "clips")] and progress.updates == 3
+    assert map_jobs(_worker_facts, ["z"], state=0, jobs=0)[0]["pid"] == os.getpid()  # jobs <= 1: in process
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="fork and PR_SET_PDEATHSIG")
+def test_pool_workers_get_the_state_one_blas_thread_no_sigint_and_die_with_their_parent():
+    progress = _Progress()
+    facts = map_jobs(_worker_facts, list(range(6)), state="run", jobs=2, progress=progress, label="x")
+    assert [f["item"] for f in facts] == list(range(6)) and {f["state"] for f in facts} == {"run"}
+    assert os.getpid() not in {f["pid"] for f in facts} and len({f["pid"] for f in facts}) <= 2
+    assert all(f["blas"] <= {1} and f["sigint_ignored"] and f["watchdog"] for f in facts)
+    assert progress.calls == [(6, "x")] and progress.updates == 6
+    assert signal.getsignal(signal.SIGINT) != signal.SIG_IGN  # the parent keeps its Ctrl-C
+
+
+def _death_signal(state, item):
+    import ctypes
+
+    value = ctypes.c_int(-1)
+    ctypes.CDLL(None).prctl(2, ctypes.byref(value), 0, 0, 0)  # PR_GET_PDEATHSIG
+    return value.value
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="PR_SET_PDEATHSIG")
+def test_pool_workers_are_killed_when_their_parent_dies():
+    assert map_jobs(_death_signal, [0, 1], state=None, jobs=2) == [int(signal.SIGKILL)] * 2
+
+
+@pytest.mark.skipif(sys.platform == "win32", reason="POSIX signals")
+@pytest.mark.parametrize("crashing", [{0}, {4}, {1, 3}])
+def test_each_crashed_item_gets_a_worker_crash_and_the_others_their_results(crashing):
+    progress = _Progress()
+    results = map_jobs(_crash_on, list(range(5)), state=crashing, jobs=2, progress=progress)
+    assert results == [WorkerCrash(CRASH_MESSAGE) if i in crashing else i * 10 for i in range(5)]
+    assert progress.updates == 5
+
+
+def test_default_jobs_is_re_exported():
+    from motionkit.util import default_jobs
+
+    assert parallel.default_jobs is default_jobs and "default_jobs" in parallel.__all__
