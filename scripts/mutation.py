@@ -101,8 +101,8 @@ MODULES: dict[str, list[str]] = {
     # --- Outside the numerical core (issue 25).  Selections of in-process tests; the subprocess /
     # video / training tests are left out where a faster file pins the same code (seconds per
     # mutant are recorded in each result: "seconds" / mutants).
-    "metrics/validation.py": ["tests/test_pinned_round3_metrics.py", "tests/test_t2m_metrics.py",
-                              "tests/test_pinned_metrics.py"],
+    "metrics/validation.py": ["tests/test_pinned_round4_util.py", "tests/test_pinned_round3_metrics.py",
+                              "tests/test_t2m_metrics.py", "tests/test_pinned_metrics.py"],
     "io.py": ["tests/test_hostile_io.py", "tests/test_hostile_pickle.py", "tests/test_pinned_round3_pickle.py",
               "tests/test_pinned_body.py", "tests/test_pinned_round3_body.py", "tests/test_hostile_eval.py",
               "tests/test_body_model_files.py", "tests/test_pinned_round4_io.py"],
@@ -117,7 +117,7 @@ MODULES: dict[str, list[str]] = {
                     "tests/test_parallel.py::test_results_in_order_in_process_and_in_a_pool",
                     "tests/test_parallel.py::test_a_crashed_worker_fails_only_its_item"],
     "report.py": ["tests/test_pinned_round4_report.py", "tests/test_t2m_evaluation.py", "tests/test_hostile_eval.py"],
-    "skeleton.py": ["tests/test_skeleton.py", "tests/test_hml263.py"],
+    "skeleton.py": ["tests/test_skeleton.py", "tests/test_hml263.py", "tests/test_pinned_round4_util.py"],
     "rotations.py": ["tests/test_rotations.py", "tests/test_pinned_features.py", "tests/test_pinned_body.py",
                      "tests/test_body_fk.py"],
     "_array_api.py": ["tests/test_features_torch.py", "tests/test_pinned_round3_hml263_api.py",
@@ -125,7 +125,7 @@ MODULES: dict[str, list[str]] = {
     "synthetic.py": ["tests/test_hml263.py", "tests/test_hml263_degenerate.py", "tests/test_parallel.py",
                      "tests/test_aist_names.py", "tests/test_pinned_round4_util.py"],
     "audio/features.py": ["tests/test_convert_aistpp.py", "tests/test_convert_texts.py", "tests/test_convert_mirror.py"],
-    "features/bounds.py": ["tests/test_dance_features.py", "tests/test_pinned_metrics.py",
+    "features/bounds.py": ["tests/test_pinned_round4_util.py", "tests/test_dance_features.py", "tests/test_pinned_metrics.py",
                            "tests/test_pinned_round3_metrics.py", "tests/test_hostile_values.py",
                            "tests/test_pinned_round3_features.py"],
     "body/warm_start.py": ["tests/test_body_fit.py"],

@@ -12,8 +12,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from motionkit import ParameterError
 from motionkit.evaluation.dance import evaluate_dance, find_music
-from motionkit.evaluation.dance_protocol import clip_pfc, protocol_beats
+from motionkit.evaluation.dance_protocol import clip_pfc, dance_features, protocol_beats
+from motionkit.features import kinetic_features
 from test_dance_eval import bank_clips, pred_clips
 
 
@@ -82,23 +84,49 @@ def test_find_music_order(tmp_path):
 @pytest.mark.parametrize("frames", [240, 601])
 def test_bailando_keeps_music_beats_inside_the_speed_curve(clips, frames):
     joints = np.concatenate([clips["motion1"], clips["motion0"], clips["motion2"]])[:frames]
-    beats = np.array([0.0, 30.0, frames - 2.0, frames - 1.0, frames, frames + 12.0])
+    beats = np.array([0, 30, frames - 2, frames - 1, frames, frames + 12])  # integer frames are fine
     for protocol in ("bailando", "edge"):
         music, _, variant = protocol_beats(joints, beats, protocol)
         # Bailando's speed curve has T - 1 entries (frames 0..T-2): a beat at the last frame is dropped.
         np.testing.assert_array_equal(music, [0.0, 30.0, frames - 2.0])
-        assert variant == "bailando"
-    music, _, variant = protocol_beats(joints, beats + 100.0, "fact")
+        assert music.dtype == np.float64 and variant == "bailando"
+    music, _, variant = protocol_beats(joints, [119, 120, 121, frames - 1, frames, frames + 1], "fact")
     # FACT: beats of frames 120 .. T - 1 (the seed motion and past-the-end beats dropped).
-    expected = [b for b in beats + 100.0 if 120.0 <= b < frames]
-    np.testing.assert_array_equal(music, expected)
-    assert variant == "fact"
+    np.testing.assert_array_equal(music, [120.0, 121.0, frames - 1.0])
+    assert music.dtype == np.float64 and variant == "fact"
+
+
+def test_fact_keeps_a_motion_beat_at_the_first_scored_frame():
+    # Every joint moves along x as (t - 119.3)^2 cm: its frame-to-frame displacement p_t - p_{t-1}
+    # is smallest at t = 120 (0.4 cm, against 1.6 at 119 and 2.4 at 121): FACT's one motion beat.
+    t = np.arange(300.0)
+    joints = np.zeros((300, 24, 3))
+    joints[..., 0] = 0.01 * (t[:, None] - 119.3) ** 2
+    joints[..., 1] = np.linspace(0.0, 1.7, 24)
+    _, motion, _ = protocol_beats(joints, [150.0], "fact")
+    assert motion.tolist() == [120]
+
+
+def test_dance_features_defaults_and_the_fact_seed_boundary(clips):
+    joints = np.concatenate([clips["motion1"], clips["motion0"]])
+    for got, expected in zip(dance_features(joints), dance_features(joints, protocol="bailando")):
+        np.testing.assert_array_equal(got, expected)
+    # FACT drops its 2-s seed (120 frames) only from a prediction longer than 122 frames.
+    short, long = joints[:122] + 0.5, joints[:123] + 0.5
+    np.testing.assert_array_equal(dance_features(short, protocol="fact")[0], kinetic_features(short))
+    np.testing.assert_array_equal(dance_features(long, protocol="fact")[0], kinetic_features(long[120:]))
+    with pytest.raises(ParameterError) as error:
+        dance_features(joints, protocol="Bailando")
+    assert str(error.value) == "protocol must be one of ('bailando', 'fact', 'edge'), got 'Bailando'"
 
 
 #: EDGE calc_physical_score (Stanford-TML/EDGE 17c3428, eval/eval_pfc.py) on a folder holding the
-#: consecutive 150-frame slices (30 FPS, z-up float32) of the first ``frames`` 60-FPS frames of
-#: pred_clips()["gPO_sBM_cAll_d10_mPO1_ch02"] taken by stride 2: its printed mean PFC.
-EDGE_WINDOWED_PFC = {600: 169.08243388965408, 700: 169.08243388965408, 900: 133.35351289382237}
+#: consecutive whole 150-frame slices (30 FPS, z-up float32) of the first ``frames`` 60-FPS frames of
+#: pred_clips()["gPO_sBM_cAll_d10_mPO1_ch02"] taken by stride 2: its printed mean PFC.  A clip
+#: shorter than two slices is scored on its first slice (597 frames: 299 at 30 FPS), one shorter
+#: than a slice whole (200 frames: 100 at 30 FPS); 898 frames give 449 at 30 FPS: two whole slices.
+EDGE_WINDOWED_PFC = {200: 1.5396779483858725, 597: 1.4222799478313015, 600: 169.08243388965408,
+                     700: 169.08243388965408, 898: 169.08243388965408, 900: 133.35351289382237}
 
 
 @pytest.mark.parametrize("frames", sorted(EDGE_WINDOWED_PFC))

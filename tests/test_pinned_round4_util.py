@@ -294,3 +294,66 @@ def test_default_jobs_is_re_exported():
     from motionkit.util import default_jobs
 
     assert parallel.default_jobs is default_jobs and "default_jobs" in parallel.__all__
+
+
+# -- metrics/validation.real_array, features/bounds, skeleton.bone_lengths ----------------------
+
+from motionkit.features.bounds import MAX_ABS_POSITION, valid_motion, valid_position_range  # noqa: E402
+from motionkit.metrics.validation import real_array  # noqa: E402
+from motionkit.skeleton import bone_lengths  # noqa: E402
+
+
+def test_real_array_kinds_and_messages():
+    for value in ([1, 2], np.arange(3, dtype=np.uint8), np.float32([0.5])):
+        out = real_array(value, "x")
+        assert out.dtype == np.float64
+        np.testing.assert_array_equal(out, np.asarray(value, dtype=np.float64))
+    assert real_array([True, False], "beats", allow_bool=True).tolist() == [1.0, 0.0]
+    assert real_array(np.array([True]), "beats", allow_bool=True).dtype == np.float64
+    for value, dtype in (([True, False], "bool"), ([1j], "complex128"), (["a"], "<U1"),
+                         (np.array([1], dtype=object), "object"), (np.array(["2020-01-01"], "datetime64[D]"),
+                                                                    "datetime64[D]")):
+        assert _message(real_array, value, "beats") == f"beats must be an array of real numbers, got dtype {dtype}"
+    message = _message(real_array, [[1, 2], [3]], "gt")
+    assert message.startswith("gt must be a numeric array, got list (") and message.endswith(")")
+
+
+def test_motion_bounds():
+    assert valid_motion(np.zeros((1, 1, 3))).shape == (1, 1, 3)  # one frame is enough by default
+    assert valid_motion(np.zeros((2, 1, 3), np.float32)).dtype == np.float32
+    assert valid_motion(np.zeros((2, 1, 3), np.float16)).dtype == np.float64
+    assert valid_motion(np.zeros((2, 1, 3), np.int16)).dtype == np.float64
+    edge = np.full((2, 1, 3), MAX_ABS_POSITION)
+    assert valid_motion(edge) is not None and MAX_ABS_POSITION == 1e5
+    edge[1, 0, 2] = -np.nextafter(MAX_ABS_POSITION, np.inf)
+    assert _message(valid_motion, edge, name="pose") == (
+        "pose has coordinates up to 1e+05; expected joint positions in metres (|x| <= 100000)")
+    assert _message(valid_position_range, np.full((1, 1, 3), 2.5e7)) == (
+        "joints has coordinates up to 2.5e+07; expected joint positions in metres (|x| <= 100000)")
+    assert _message(valid_motion, np.zeros((2, 5)), name="pose") == (
+        "pose must have shape (T, J, 3), got (2, 5)")
+    assert _message(valid_motion, np.zeros((1, 1, 3)), min_frames=2, min_joints=1) == (
+        "joints must have at least 2 frames, got shape (1, 1, 3)")
+    assert valid_position_range(np.zeros((0, 22, 3))).shape == (0, 22, 3)
+
+
+def test_bone_lengths_of_numpy_and_torch_joints():
+    parents = np.array([-1, 0, 1])
+    ints = np.array([[[0, 0, 0], [3, 4, 0], [3, 4, 12]]])
+    lengths = bone_lengths(ints, parents)
+    assert lengths.dtype == np.float64 and lengths.tolist() == [[0.0, 5.0, 12.0]]
+    # Small integer types are widened before the squares (int8: 100 * 100 would wrap around).
+    assert bone_lengths(np.array([[[0, 0, 0], [100, 0, 0], [100, -100, 0]]], np.int8), parents).tolist() == [
+        [0.0, 100.0, 100.0]]
+    # float32 joints are measured in float32, the lengths returned as float64.
+    joints32 = np.array([[[0.1, 0.2, 0.3], [0.7, -0.11, 1.3], [0.9, 0.4, -0.6]]], np.float32)
+    bones32 = joints32[:, 1:] - joints32[:, :2]
+    expected = np.concatenate([[[0.0]], np.sqrt(np.sum(bones32 * bones32, axis=-1))], axis=-1).astype(np.float64)
+    out = bone_lengths(joints32, parents)
+    assert out.dtype == np.float64
+    np.testing.assert_array_equal(out, expected)
+    torch = pytest.importorskip("torch")
+    tensor = torch.tensor(joints32)
+    as_tensor = bone_lengths(tensor, parents)
+    assert isinstance(as_tensor, torch.Tensor) and as_tensor.dtype == torch.float32
+    np.testing.assert_array_equal(as_tensor.numpy(), expected.astype(np.float32))
