@@ -36,8 +36,10 @@ import json
 import os
 import random
 import shutil
+import signal
 import subprocess
 import sys
+import threading
 from pathlib import Path
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
@@ -216,6 +218,10 @@ MODULES: dict[str, list[str]] = {
 #: under NUMBA_DISABLE_JIT (numba cannot compile mutmut's trampolines).
 MODULE_ENV: dict[str, dict[str, str]] = {"features/_hml263_kernel.py": {"NUMBA_DISABLE_JIT": "1"}}
 
+#: Wall-clock seconds one mutant's tests may run before the mutant is stopped (SIGXCPU: recorded
+#: by mutmut as a timeout).  The slowest selections take about 60 s per mutant on a loaded machine.
+MUTANT_WALL_SECONDS = 240.0
+
 #: mutmut exit codes (mutmut.stats.status_by_exit_code) -> our three outcomes.
 KILLED_STATUSES = {"killed", "timeout", "segfault"}
 SINGLE_THREAD_ENV = {
@@ -308,7 +314,43 @@ def _mutmut(project: Path, *args: str, module: str = "", timeout: float | None =
     path = os.pathsep.join(filter(None, [str(scripts), os.environ.get("PYTHONPATH")]))
     env = {**os.environ, **SINGLE_THREAD_ENV, "PYTHONHASHSEED": "0", "PYTHONPATH": path, **MODULE_ENV.get(module, {})}
     command = ["nice", "-n", "19", sys.executable, "-m", "mutmut", *args]
-    return subprocess.run(command, cwd=project, env=env, capture_output=True, text=True, timeout=timeout)
+    with subprocess.Popen(command, cwd=project, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                          text=True) as process:
+        done = threading.Event()
+        if args[:1] == ("run",) and Path("/proc/uptime").is_file():
+            threading.Thread(target=_stop_stuck_mutants, args=(process.pid, MUTANT_WALL_SECONDS, done),
+                             daemon=True).start()
+        try:
+            stdout, stderr = process.communicate(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            process.kill()
+            process.communicate()
+            raise
+        finally:
+            done.set()
+    return subprocess.CompletedProcess(command, process.returncode, stdout, stderr)
+
+
+def _stop_stuck_mutants(parent: int, limit: float, done: threading.Event) -> None:
+    """Send SIGXCPU to every mutant process of ``parent`` older than ``limit`` wall seconds (Linux).
+
+    mutmut's own timeout counts CPU time, so a mutant blocked in a system call (a FIFO opened
+    without O_NONBLOCK, a pool waiting on a worker that no longer dies with its parent) would
+    wait forever; mutmut records the signal as a timeout, i.e. killed.
+    """
+    ticks = os.sysconf("SC_CLK_TCK")
+    while not done.wait(10.0):
+        uptime = float(Path("/proc/uptime").read_text().split()[0])
+        for stat in Path("/proc").glob("[0-9]*/stat"):
+            try:
+                fields = stat.read_text().rpartition(")")[2].split()  # state ppid ... starttime (20th)
+                if int(fields[1]) != parent or uptime - int(fields[19]) / ticks <= limit:
+                    continue
+                # Only a mutant's process (titled "mutmut: <mutant name>"), never the stats run.
+                if b"__mutmut_" in (stat.parent / "cmdline").read_bytes():
+                    os.kill(int(stat.parent.name), signal.SIGXCPU)
+            except (OSError, ValueError, IndexError):
+                continue
 
 
 def _statuses(project: Path, module: str) -> dict[str, str]:
