@@ -437,6 +437,10 @@ def _classify(result: dict, equivalents: list[dict]) -> None:
             entry.update(status=kind, reason=explained["reason"])
 
 
+class StatsRunFailed(RuntimeError):
+    """mutmut could not run the module's test selection on the unmutated code."""
+
+
 def _result_path(workdir: Path, module: str) -> Path:
     return workdir / "results" / (module.replace("/", "__").removesuffix(".py") + ".json")
 
@@ -463,6 +467,10 @@ def run_module(
         log = finished.stdout[-4000:] + finished.stderr[-4000:]
     except subprocess.TimeoutExpired:
         log = f"mutmut run stopped after {timeout} s; unfinished mutants are reported as not checked"
+    if "failed to collect stats" in log:
+        # A test of the selection fails on the unmutated code: no mutant ran, keep what is stored.
+        raise StatsRunFailed(f"{module}: mutmut's stats run failed (a selected test fails without any mutant):\n"
+                             + log[-1500:])
     statuses = _statuses(project, module)
     equivalents = _equivalents()
     result = {"module": module, "generated": len(names), "sampled": len(chosen) < len(names), "seed": seed,
@@ -550,8 +558,12 @@ def main(argv: list[str] | None = None) -> int:
     modules = args.modules or list(MODULES)
     if not args.report_only:
         for module in modules:
-            result = run_module(module, args.workdir, sample=args.sample, seed=args.seed, timeout=args.timeout,
-                                rerun_open=args.rerun_open)
+            try:
+                result = run_module(module, args.workdir, sample=args.sample, seed=args.seed, timeout=args.timeout,
+                                    rerun_open=args.rerun_open)
+            except StatsRunFailed as error:
+                print(error, file=sys.stderr, flush=True)
+                continue
             s = _summary(result)
             print(f"{module}: {s['killed']}/{s['mutants'] - s['equivalent']} killed ({s['score']:.1f} %), "
                   f"{s['equivalent']} equivalent, {result['seconds']} s", flush=True)

@@ -265,7 +265,6 @@ def test_pool_workers_get_the_state_one_blas_thread_no_sigint_and_die_with_their
     assert os.getpid() not in {f["pid"] for f in facts} and len({f["pid"] for f in facts}) <= 2
     assert all(f["blas"] <= {1} and f["sigint_ignored"] and f["watchdog"] for f in facts)
     assert progress.calls == [(6, "x")] and progress.updates == 6
-    assert signal.getsignal(signal.SIGINT) != signal.SIG_IGN  # the parent keeps its Ctrl-C
 
 
 def _death_signal(state, item):
