@@ -35,6 +35,7 @@ import os
 import stat
 import tempfile
 import zipfile
+import zlib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -404,7 +405,7 @@ class CheckedNpz:
                     max_frames=self._max_frames,
                     allow_object=allow_object,
                 )
-        except (zipfile.BadZipFile, EOFError, OSError, NotImplementedError) as error:
+        except (zipfile.BadZipFile, zlib.error, EOFError, OSError, NotImplementedError) as error:
             raise InputFileError(f"{source}: unreadable member ({error})") from None
 
     def __getitem__(self, key: str) -> np.ndarray:
@@ -415,7 +416,7 @@ class CheckedNpz:
         try:
             with self._zip.open(info) as member:
                 array = npy_format.read_array(member, allow_pickle=False)
-        except (ValueError, zipfile.BadZipFile, EOFError, OSError) as error:
+        except (ValueError, zipfile.BadZipFile, zlib.error, EOFError, OSError) as error:
             raise InputFileError(f"{source}: unreadable member ({error})") from None
         self._budget -= header.nbytes
         return array
@@ -431,7 +432,7 @@ class CheckedNpz:
                 reader = npy_format.read_array_header_1_0 if version == (1, 0) else npy_format.read_array_header_2_0
                 reader(member)
                 payload = member.read(self._budget + 1)
-            except (ValueError, SyntaxError, zipfile.BadZipFile, EOFError) as error:
+            except (ValueError, SyntaxError, zipfile.BadZipFile, zlib.error, EOFError, OSError) as error:
                 raise InputFileError(f"{source}: unreadable member ({error})") from None
         if len(payload) > self._budget:
             raise InputFileError(f"{source}: more than the {self._max_bytes}-byte limit")
