@@ -74,6 +74,8 @@ def test_window_starts(frames, window, overlap, starts):
 
 def test_a_short_motion_is_one_window_of_its_own_length_and_bad_plans_are_refused():
     assert plan_windows(5, 12, 6) == WindowPlan(5, 5, (0,))
+    assert plan_windows(1, 12, 6) == WindowPlan(1, 1, (0,))  # one frame, one window
+    assert plan_windows(4, 1, 0) == WindowPlan(4, 1, (0, 1, 2, 3))  # one-frame windows
     assert plan_windows(30, 12, 4).overlap_before(3) == 10 and plan_windows(30, 12, 4).overlap_before(1) == 4
     for args, message in [((0, 12, 4), "frames and window must be >= 1, got frames=0, window=12"),
                           ((30, 0, 0), "frames and window must be >= 1, got frames=30, window=0"),
@@ -107,11 +109,12 @@ def test_copy_inpainting_chains_through_three_windows_and_stitch_lays_them_out()
 
 def test_linear_inpainting_of_4d_windows():
     plan = plan_windows(20, 12, 4)  # starts 0, 8
-    x = torch.randn(2, 12, 2, 3, generator=torch.Generator().manual_seed(1))
+    x = torch.randn(2, 12, 2, 3, generator=torch.Generator().manual_seed(1), dtype=torch.float64)
     y = inpaint_overlaps(x, plan, batch=1, blend="linear")
+    assert y.dtype == torch.float64
     for k in range(4):
-        weight = 1.0 - (k + 1) / 5.0
-        torch.testing.assert_close(y[1, k], weight * x[0, 8 + k] + (1 - weight) * x[1, k])
+        weight = 1.0 - (k + 1) / 5.0  # in float64, as x
+        torch.testing.assert_close(y[1, k], weight * x[0, 8 + k] + (1 - weight) * x[1, k], rtol=0, atol=1e-15)
     torch.testing.assert_close(y[0], x[0], rtol=0, atol=0)
     torch.testing.assert_close(y[1, 4:], x[1, 4:], rtol=0, atol=0)
     with pytest.raises(ValueError, match=r"^blend must be one of \('copy', 'linear'\), got 'cubic'$"):
@@ -135,8 +138,12 @@ class _StandIn:
         self.calls = []
 
     def __call__(self, x_t, t, text, *, valid, audio=None):
+        assert valid is _VALID and t is _T  # every evaluation sees the caller's mask and steps
         self.calls.append((text, audio is not None))
         return torch.full_like(x_t, self.values[(text, audio is not None)])
+
+
+_VALID, _T = torch.ones(2, 3, dtype=torch.bool), torch.zeros(2)
 
 
 @pytest.mark.parametrize(("s_text", "s_audio", "audio", "expected", "calls"), [
@@ -149,17 +156,24 @@ class _StandIn:
 ])
 def test_guided_prediction_is_the_formula_with_one_evaluation_per_active_term(s_text, s_audio, audio, expected, calls):
     network = _StandIn()
-    fn = guided_model_fn(network, "text", valid=None, null_text="null", audio=torch.zeros(1) if audio else None,
+    fn = guided_model_fn(network, "text", valid=_VALID, null_text="null", audio=torch.zeros(1) if audio else None,
                          guidance_text=s_text, guidance_audio=s_audio)
-    out = fn(torch.zeros(2, 3), torch.zeros(2))
+    out = fn(torch.zeros(2, 3), _T)
     torch.testing.assert_close(out, torch.full((2, 3), expected))
     assert len(network.calls) == calls
 
 
+def test_guidance_is_off_by_default():
+    network = _StandIn()
+    out = guided_model_fn(network, "text", valid=_VALID, audio=torch.zeros(1))(torch.zeros(2, 3), _T)
+    torch.testing.assert_close(out, torch.full((2, 3), 7.0))
+    assert len(network.calls) == 1
+
+
 def test_text_guidance_without_the_null_memory_is_refused():
     with pytest.raises(ValueError, match="^text guidance needs the null-caption memory$"):
-        guided_model_fn(_StandIn(), "text", valid=None, guidance_text=2.0)
-    guided_model_fn(_StandIn(), "text", valid=None, guidance_audio=2.0)  # audio guidance alone needs no null text
+        guided_model_fn(_StandIn(), "text", valid=_VALID, guidance_text=2.0)
+    guided_model_fn(_StandIn(), "text", valid=_VALID, guidance_audio=2.0)  # audio guidance alone needs no null text
 
 
 # -- generate ------------------------------------------------------------------------------------
@@ -266,6 +280,16 @@ def test_generate_refuses_what_it_cannot_sample(text_model, control_model):
     assert generate(control_model, CAPTIONS[:1], frames=20, audio_rows=rows, window=12, overlap=6).shape == (1, 20, 263)
 
 
+def test_audio_rows_are_cast_to_float32_before_normalising(control_model):
+    from mcm.sample import _normalized_audio
+
+    rows = np.random.default_rng(3).normal(size=(9, AUDIO_DIM)) * 7.0 + 0.1  # float64 rows
+    out = _normalized_audio(control_model, rows, 8)
+    mean, std = control_model.meta["audio_mean"].numpy(), control_model.meta["audio_std"].numpy()
+    assert out.dtype == torch.float32
+    np.testing.assert_array_equal(out.numpy(), (rows[:8].astype(np.float32) - mean) / std)
+
+
 def test_audio_rows_from_npy_and_wav(tmp_path):
     rows = np.arange(12, dtype=np.float64).reshape(4, 3)
     np.save(tmp_path / "rows.npy", rows)
@@ -275,6 +299,16 @@ def test_audio_rows_from_npy_and_wav(tmp_path):
     with open(tmp_path / "ROWS.NPY", "wb") as handle:
         np.save(handle, rows)
     assert load_audio_rows(tmp_path / "ROWS.NPY").dtype == np.float32
+    np.save(tmp_path / "object.npy", np.array([{"not": "rows"}], dtype=object), allow_pickle=True)
+    with pytest.raises(ValueError, match="allow_pickle"):
+        load_audio_rows(tmp_path / "object.npy")  # never unpickled
+    from motionkit.audio import audio_features
+    from motionkit.synthetic import click_track, write_wav
+
+    write_wav(tmp_path / "music.wav", click_track(2.0, bpm=120.0, sample_rate=16000), 16000)
+    for fps, rows in ((20.0, load_audio_rows(tmp_path / "music.wav")), (30.0, load_audio_rows(tmp_path / "music.wav", fps=30))):
+        assert rows.dtype == np.float32
+        np.testing.assert_array_equal(rows, audio_features(tmp_path / "music.wav", fps=fps).astype(np.float32))
 
 
 # -- checkpoints ---------------------------------------------------------------------------------
