@@ -407,3 +407,47 @@ def test_load_checkpoint_rebuilds_the_schedule_the_encoder_and_the_meta(tmp_path
         load_checkpoint(path, dim=6)  # an encoder option overrides the recorded one
     mine = get_text_encoder("hashing", dim=8)
     assert load_checkpoint(path, text_encoder=mine).text_encoder is mine
+
+
+class _Exploit:
+    def __init__(self, target):
+        self.target = target
+
+    def __reduce__(self):
+        from pathlib import Path
+
+        return (Path.touch, (Path(self.target),))
+
+
+def test_a_checkpoint_that_would_run_code_is_refused_unread(tmp_path):
+    sentinel = tmp_path / "pwned"
+    torch.save({"format": FORMAT, "payload": _Exploit(sentinel)}, tmp_path / "evil.pt")
+    with pytest.raises(ParameterError) as error:
+        read_checkpoint(tmp_path / "evil.pt")
+    assert str(error.value) == f"{tmp_path / 'evil.pt'} is not a readable MCM checkpoint (UnpicklingError)"
+    assert not sentinel.exists()
+
+
+def test_checkpoint_defaults_the_temporary_beside_it_and_the_control_message(tmp_path, monkeypatch):
+    model = _randomise(MCM(_config(), text_dim=TEXT_DIM, audio_dim=AUDIO_DIM), 1)
+    temporaries = []
+    real_save = torch.save
+
+    def recording_save(payload, target):
+        temporaries.append(target)
+        real_save(payload, target)
+
+    monkeypatch.setattr("mcm.checkpoint.torch.save", recording_save)
+    path = save_checkpoint(tmp_path / "c.pt", model, stage="control", text_encoder=get_text_encoder("hashing", dim=8),
+                           mean=np.zeros(263), std=np.ones(263))
+    (temporary,) = temporaries
+    name = os.path.basename(temporary)
+    assert os.path.dirname(temporary) == str(tmp_path) and name.startswith(".c.pt.") and name.endswith(".tmp")
+    payload = read_checkpoint(path)
+    assert payload["step"] == 0 and payload["losses"] == [] and payload["data_dir"] is None
+    control = [key for key in model.state_dict() if key.startswith(("control_encoder.", "control_branch.",
+                                                                    "zero_proj_layers."))]
+    stripped = {**payload, "state_dict": {k: v for k, v in payload["state_dict"].items() if k not in control}}
+    with pytest.raises(ValueError) as error:
+        build_model(stripped)
+    assert str(error.value) == f"control checkpoint lacks control weights: {control[:5]}..."
