@@ -36,17 +36,23 @@ import json
 import os
 import random
 import shutil
+import signal
 import subprocess
 import sys
+import threading
 from pathlib import Path
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 EQUIVALENTS_FILE = REPO_ROOT / "scripts" / "mutation_equivalents.json"
 MCM_ROOT = Path("models/mcm")
+CLI_PACKAGE = "motionkit_cli"
 
-#: Module (relative to motionkit/ or to models/mcm/src/mcm/) -> the test files
-#: that exercise it.  mutmut narrows these further to the tests that reach the
-#: mutated function.  The MCM training tests are left out (minutes per mutant).
+#: Module (relative to motionkit/, to models/mcm/src/mcm/ as ``mcm/...``, or the CLI package
+#: ``motionkit_cli`` as ``cli/...``) -> the test files that exercise it (missing files are
+#: skipped).  mutmut narrows these further to the tests that reach the mutated function.
+#: The MCM training tests are left out (minutes per mutant).  Modules with no mutant at all
+#: (``exceptions.py``, ``folder_layout.py``, ``audio/constants.py``, the re-export modules
+#: ``convert/audio.py`` / ``demo.py`` / ``pool.py`` and the ``__init__.py`` files) are not listed.
 MODULES: dict[str, list[str]] = {
     "features/layout.py": ["tests/test_layout_stats.py", "tests/test_hml263.py", "tests/test_pinned_features.py",
                            "tests/test_pinned_merged.py"],
@@ -94,11 +100,161 @@ MODULES: dict[str, list[str]] = {
     "mcm/diffusion.py": ["tests/test_mcm_diffusion.py", "tests/test_pinned_diffusion.py"],
     "mcm/layers.py": ["tests/test_mcm_model.py", "tests/test_pinned_model.py"],
     "mcm/model.py": ["tests/test_mcm_model.py", "tests/test_pinned_model.py", "tests/test_pinned_round3_mcm.py"],
+    # --- Outside the numerical core (issue 25).  Selections of in-process tests; the subprocess /
+    # video / training tests are left out where a faster file pins the same code (seconds per
+    # mutant are recorded in each result: "seconds" / mutants).
+    "metrics/validation.py": ["tests/test_pinned_round4_util.py", "tests/test_pinned_round3_metrics.py",
+                              "tests/test_t2m_metrics.py", "tests/test_pinned_metrics.py"],
+    "io.py": ["tests/test_hostile_io.py", "tests/test_hostile_pickle.py", "tests/test_pinned_round3_pickle.py",
+              "tests/test_pinned_body.py", "tests/test_pinned_round3_body.py", "tests/test_hostile_eval.py",
+              "tests/test_body_model_files.py", "tests/test_pinned_round4_io.py"],
+    "util.py": ["tests/test_pinned_metrics.py", "tests/test_pinned_round3_metrics.py", "tests/test_pinned_features.py",
+                "tests/test_pinned_round3_features.py", "tests/test_hostile_values.py", "tests/test_pinned_batch.py",
+                "tests/test_pinned_beats.py", "tests/test_pinned_resample.py", "tests/test_pinned_round4_util.py"],
+    "aist_names.py": ["tests/test_aist_names.py", "tests/test_pinned_beats.py", "tests/test_convert_mirror.py",
+                      "tests/test_pinned_round4_dance.py", "tests/test_pinned_round4_util.py"],
+    # Not test_parallel.py's featurisation test nor test_pinned_batch.py: 10-40 s per mutant (the
+    # numba kernels compiled again in every worker of the mutated copy).
+    "parallel.py": ["tests/test_pinned_round4_util.py", "tests/test_pinned_round3_batch.py",
+                    "tests/test_parallel.py::test_results_in_order_in_process_and_in_a_pool",
+                    "tests/test_parallel.py::test_a_crashed_worker_fails_only_its_item"],
+    "report.py": ["tests/test_pinned_round4_report.py", "tests/test_t2m_evaluation.py", "tests/test_hostile_eval.py"],
+    "skeleton.py": ["tests/test_skeleton.py", "tests/test_hml263.py", "tests/test_pinned_round4_util.py"],
+    "rotations.py": ["tests/test_rotations.py", "tests/test_pinned_features.py", "tests/test_pinned_body.py",
+                     "tests/test_body_fk.py"],
+    "_array_api.py": ["tests/test_features_torch.py", "tests/test_pinned_round3_hml263_api.py",
+                      "tests/test_pinned_merged.py", "tests/test_resample.py", "tests/test_pinned_resample.py"],
+    "synthetic.py": ["tests/test_hml263.py", "tests/test_hml263_degenerate.py", "tests/test_parallel.py",
+                     "tests/test_aist_names.py", "tests/test_pinned_round4_util.py"],
+    "audio/features.py": ["tests/test_convert_aistpp.py", "tests/test_convert_texts.py", "tests/test_convert_mirror.py"],
+    "features/bounds.py": ["tests/test_pinned_round4_util.py", "tests/test_dance_features.py", "tests/test_pinned_metrics.py",
+                           "tests/test_pinned_round3_metrics.py", "tests/test_hostile_values.py",
+                           "tests/test_pinned_round3_features.py"],
+    "body/warm_start.py": ["tests/test_body_fit.py"],
+    "body/fit.py": ["tests/test_body_fit.py", "tests/test_fit_command.py"],
+    "body/ik.py": ["tests/test_body_fit.py", "tests/test_fit_command.py"],
+    "body/refine.py": ["tests/test_body_fit.py", "tests/test_fit_command.py"],
+    "body/tree_solve.py": ["tests/test_body_fit.py", "tests/test_fit_command.py"],
+    "body/shape_fit.py": ["tests/test_body_fit.py", "tests/test_fit_command.py"],
+    "body/pose_resample.py": ["tests/test_body_fit.py", "tests/test_fit_command.py"],
+    "body/face.py": ["tests/test_speech_eval.py", "tests/test_speech_metrics.py"],
+    "skeleton_spec.py": ["tests/test_skeleton_spec.py", "tests/test_convert_hands.py", "tests/test_t2m_kit_evaluator.py",
+                         "tests/test_hml263.py"],
+    "audio/files.py": ["tests/test_hostile_round2.py", "tests/test_convert_aistpp.py", "tests/test_speech_eval.py"],
+    "audio/onsets.py": ["tests/test_speech_metrics.py", "tests/test_speech_eval.py"],
+    # Co-speech (issue 24) and the user study (issue 26).
+    "metrics/beat_consistency.py": ["tests/test_speech_metrics.py", "tests/test_speech_eval.py"],
+    "metrics/face.py": ["tests/test_speech_metrics.py", "tests/test_speech_eval.py"],
+    "metrics/fgd.py": ["tests/test_speech_metrics.py", "tests/test_speech_eval.py"],
+    "metrics/l1div.py": ["tests/test_speech_metrics.py", "tests/test_speech_eval.py"],
+    "metrics/srgr.py": ["tests/test_speech_metrics.py", "tests/test_speech_eval.py"],
+    "evaluation/speech.py": ["tests/test_speech_eval.py"],
+    "evaluation/speech_inputs.py": ["tests/test_speech_eval.py"],
+    "evaluation/speech_protocol.py": ["tests/test_speech_eval.py", "tests/test_speech_metrics.py"],
+    "evaluation/speech_scoring.py": ["tests/test_speech_eval.py", "tests/test_speech_metrics.py"],
+    "speech/_torch.py": ["tests/test_speech_encoder.py", "tests/test_speech_eval.py"],
+    "speech/encoder.py": ["tests/test_speech_encoder.py", "tests/test_speech_eval.py"],
+    "speech/networks.py": ["tests/test_speech_encoder.py", "tests/test_speech_eval.py"],
+    "speech/topology.py": ["tests/test_speech_encoder.py"],
+    "viz/speech_beats_plot.py": ["tests/test_speech_eval.py"],
+    **{f"study/{name}.py": ["tests/test_study_make.py", "tests/test_study_plan.py", "tests/test_study_score.py"]
+       for name in ("answers", "inputs", "make", "media", "page", "page_assets", "plan", "questions", "rater_order",
+                    "report", "score")},
+    "viz/scene.py": ["tests/test_pinned_round4_pictures.py", "tests/test_viz_pictures.py"],
+    "viz/motion_input.py": ["tests/test_viz_pictures.py", "tests/test_viz_plots.py",
+                            "tests/test_pinned_round4_pictures.py"],
+    "viz/render.py": ["tests/test_viz_pictures.py"],
+    "viz/video.py": ["tests/test_viz_pictures.py"],
+    "viz/beats_plot.py": ["tests/test_viz_plots.py", "tests/test_viz_report.py"],
+    "viz/features_plot.py": ["tests/test_viz_plots.py"],
+    "viz/html_report.py": ["tests/test_viz_report.py"],
+    "export/bvh.py": ["tests/test_pinned_round4_export.py", "tests/test_export_bvh.py", "tests/test_pinned_round4_pictures.py",
+                      "tests/test_hostile_io.py"],
+    "export/mesh.py": ["tests/test_pinned_round4_export.py", "tests/test_export_mesh.py"],
+    "export/motion_files.py": ["tests/test_export_mesh.py", "tests/test_export_bvh.py", "tests/test_hostile_io.py",
+                               "tests/test_pinned_round4_export.py"],
+    "export/smpl_params.py": ["tests/test_export_mesh.py", "tests/test_pinned_round4_export.py"],
+    "evaluation/dance_protocol.py": ["tests/test_pinned_round4_dance.py", "tests/test_dance_eval.py",
+                                     "tests/test_hostile_eval.py", "tests/test_viz_plots.py"],
+    "evaluation/dance.py": ["tests/test_dance_eval.py", "tests/test_hostile_eval.py", "tests/test_pinned_round4_dance.py",
+                            "tests/test_dance_registry.py", "tests/test_aist_names.py"],
+    "evaluation/dance_metrics.py": ["tests/test_dance_registry.py", "tests/test_dance_eval.py",
+                                    "tests/test_hostile_eval.py", "tests/test_pinned_round4_dance.py"],
+    "evaluation/t2m.py": ["tests/test_t2m_evaluation.py", "tests/test_hostile_eval.py"],
+    "t2m/evaluator.py": ["tests/test_t2m_evaluator.py"],
+    "t2m/networks.py": ["tests/test_t2m_evaluator.py"],
+    "t2m/text.py": ["tests/test_t2m_evaluator.py"],
+    "t2m/_torch.py": ["tests/test_t2m_evaluator.py"],
+    "data/captions.py": ["tests/test_data_reader.py", "tests/test_convert_texts.py", "tests/test_pinned_round4_data.py"],
+    "data/folder.py": ["tests/test_data_reader.py", "tests/test_convert_aistpp.py", "tests/test_pinned_round4_data.py"],
+    "data/normalization.py": ["tests/test_data_reader.py", "tests/test_features_torch.py",
+                              "tests/test_pinned_round4_data.py"],
+    "data/windows.py": ["tests/test_data_reader.py", "tests/test_pinned_round4_data.py"],
+    "convert/staging.py": ["tests/test_pinned_round4_convert.py", "tests/test_convert_safety.py"],
+    "convert/jobs.py": ["tests/test_pinned_round4_convert.py", "tests/test_convert_aistpp.py",
+                        "tests/test_convert_safety.py", "tests/test_convert_humanml3d.py"],
+    "convert/runner.py": ["tests/test_convert_aistpp.py", "tests/test_convert_safety.py",
+                          "tests/test_pinned_round4_convert.py"],
+    "convert/output_folder.py": ["tests/test_convert_safety.py", "tests/test_convert_aistpp.py"],
+    "convert/summary_files.py": ["tests/test_convert_aistpp.py", "tests/test_convert_safety.py",
+                                 "tests/test_convert_humanml3d.py"],
+    "convert/scan_helpers.py": ["tests/test_convert_aistpp.py", "tests/test_convert_beat2.py",
+                                "tests/test_convert_safety.py"],
+    "convert/dataset.py": ["tests/test_convert_aistpp.py", "tests/test_convert_beat2.py"],
+    "convert/aistpp.py": ["tests/test_convert_aistpp.py", "tests/test_convert_safety.py", "tests/test_convert_mirror.py"],
+    "convert/amass.py": ["tests/test_convert_humanml3d.py", "tests/test_body_smplh.py"],
+    "convert/humanml3d.py": ["tests/test_convert_humanml3d.py"],
+    "convert/beat2.py": ["tests/test_convert_beat2.py"],
+    "convert/textgrid.py": ["tests/test_convert_texts.py", "tests/test_convert_beat2.py"],
+    "convert/texts.py": ["tests/test_convert_texts.py", "tests/test_convert_aistpp.py"],
+    "convert/slicing.py": ["tests/test_loader_contract.py", "tests/test_chain.py", "tests/test_convert_aistpp.py"],
+    "convert/hands.py": ["tests/test_convert_hands.py"],
+    "convert/kit.py": ["tests/test_skeleton_spec.py", "tests/test_t2m_kit_evaluator.py", "tests/test_loader_contract.py"],
+    "convert/mirroring.py": ["tests/test_convert_mirroring_wrapper.py", "tests/test_convert_mirror.py"],
+    # The CLI (package motionkit_cli): CliRunner tests, in process.
+    "cli/main.py": ["tests/test_hostile_eval.py", "tests/test_dance_eval.py"],
+    "cli/entry.py": ["tests/test_hostile_eval.py", "tests/test_dance_eval.py", "tests/test_convert_safety.py"],
+    "cli/output_paths.py": ["tests/test_export_bvh.py", "tests/test_export_mesh.py", "tests/test_hostile_io.py"],
+    "cli/eval_cmd.py": ["tests/test_dance_eval.py", "tests/test_hostile_eval.py", "tests/test_t2m_evaluation.py"],
+    "cli/convert_cmd.py": ["tests/test_convert_aistpp.py", "tests/test_convert_humanml3d.py",
+                           "tests/test_convert_beat2.py", "tests/test_convert_mirror.py"],
+    "cli/humanml3d_cmd.py": ["tests/test_convert_humanml3d.py"],
+    "cli/export_cmd.py": ["tests/test_export_mesh.py", "tests/test_export_bvh.py", "tests/test_hostile_io.py"],
+    "cli/fit_cmd.py": ["tests/test_export_mesh.py"],
+    "cli/features_cmd.py": ["tests/test_cli_features.py", "tests/test_hml263_degenerate.py", "tests/test_mirror.py"],
+    "cli/mirror_cmd.py": ["tests/test_mirror.py"],
+    "cli/render_cmd.py": ["tests/test_viz_cli.py"],
+    "cli/plot_cmd.py": ["tests/test_viz_cli.py"],
+    "cli/demo_cmd.py": ["tests/test_demo.py"],
+    "cli/options.py": ["tests/test_hostile_round2.py", "tests/test_fuzz_api_round2.py"],
+    "cli/kit_cmd.py": ["tests/test_skeleton_spec.py", "tests/test_loader_contract.py"],
+    "cli/study_cmd.py": ["tests/test_study_make.py", "tests/test_study_score.py"],
+    # models/mcm outside the model core.  The training / long-form tests take minutes each; the
+    # pinned file holds fast value tests of the same functions.
+    "mcm/longform.py": ["tests/test_pinned_round4_mcm.py",
+                        "tests/test_mcm_longform.py::test_plan_covers_the_motion_exactly",
+                        "tests/test_mcm_longform.py::test_inpainting_makes_the_overlaps_one_trajectory",
+                        "tests/test_mcm_longform.py::test_linear_blend_fades_the_previous_tail_out"],
+    "mcm/sample.py": ["tests/test_pinned_round4_mcm.py"],
+    "mcm/checkpoint.py": ["tests/test_pinned_round4_mcm.py"],
+    "mcm/config.py": ["tests/test_pinned_round4_mcm.py", "tests/test_mcm_model.py", "tests/test_pinned_round3_mcm.py"],
+    "mcm/text.py": ["tests/test_mcm_text.py", "tests/test_pinned_round4_mcm.py"],
+    "mcm/geometry_loss.py": ["tests/test_geometry_loss.py"],
+    "mcm/eval_aist.py": ["tests/test_mcm_eval_aist.py"],
+    "mcm/eval_t2m.py": ["tests/test_mcm_eval_t2m.py"],
+    "mcm/synthetic.py": ["tests/test_geometry_loss.py", "tests/test_pinned_round4_mcm.py"],
+    "mcm/eval_beat2.py": ["tests/test_mcm_eval_beat2.py"],
+    "mcm/cli.py": ["tests/test_mcm_cospeech.py", "tests/test_mcm_eval_aist.py"],
+    "mcm/train.py": ["tests/test_mcm_scaling.py", "tests/test_mcm_cospeech.py"],
 }
 
 #: Extra environment of a module's runs.  The compiled loops run as plain Python
 #: under NUMBA_DISABLE_JIT (numba cannot compile mutmut's trampolines).
 MODULE_ENV: dict[str, dict[str, str]] = {"features/_hml263_kernel.py": {"NUMBA_DISABLE_JIT": "1"}}
+
+#: Wall-clock seconds one mutant's tests may run before the mutant is stopped (SIGXCPU: recorded
+#: by mutmut as a timeout).  The slowest selections take about 60 s per mutant on a loaded machine.
+MUTANT_WALL_SECONDS = 240.0
 
 #: mutmut exit codes (mutmut.stats.status_by_exit_code) -> our three outcomes.
 KILLED_STATUSES = {"killed", "timeout", "segfault"}
@@ -109,9 +265,16 @@ SINGLE_THREAD_ENV = {
 
 
 def _layout(module: str) -> tuple[Path, str, list[str]]:
-    """(project dir inside the copy, mutmut source path, path to mutate) of one module."""
+    """(project dir inside the copy, mutmut source path, path to mutate) of one module.
+
+    ``cli/...`` is the package ``motionkit_cli`` (``package-dir`` in pyproject.toml): the copy
+    holds it a second time under that name, so that the tests' ``import motionkit_cli`` finds
+    the mutated copy before the editable install's mapping to the checkout's ``cli/``.
+    """
     if module.startswith("mcm/"):
         return MCM_ROOT, "src", [f"src/{module}"]
+    if module.startswith("cli/"):
+        return Path("."), CLI_PACKAGE, [f"{CLI_PACKAGE}/{module.removeprefix('cli/')}"]
     return Path("."), "motionkit", [f"motionkit/{module}"]
 
 
@@ -141,11 +304,18 @@ def _prepare(module: str, workdir: Path) -> Path:
     if shared.is_dir():
         (copy / "shared").symlink_to(shared)
     project, source, only = _layout(module)
-    tests = [t for t in MODULES[module] if (copy / project / t).is_file()]
+    if source == CLI_PACKAGE:
+        shutil.copytree(copy / "cli", copy / CLI_PACKAGE)
+    # An entry may name one test (``path::name``): the fast tests of a file whose others take minutes.
+    tests = [t for t in MODULES[module] if (copy / project / t.partition("::")[0]).is_file()]
+    # Beside tests/ (mutmut's default): the root conftest.py (one torch thread) and cli/, which
+    # a few tests import as ``cli.main``.
+    also_copy = [name for name in ("conftest.py", "cli") if (copy / project / name).exists()]
     config = [
         "[mutmut]",
         f"source_paths = {source}",
         "only_mutate = " + "\n    ".join(only),
+        *(["also_copy = " + "\n    ".join(also_copy)] if also_copy else []),
         "pytest_add_cli_args_test_selection = " + "\n    ".join(tests),
         # One argument per line: mutmut passes a one-line value to pytest as a single argument.
         # mutmut_worker_hits credits tests with what their worker processes run (see that file).
@@ -178,7 +348,43 @@ def _mutmut(project: Path, *args: str, module: str = "", timeout: float | None =
     path = os.pathsep.join(filter(None, [str(scripts), os.environ.get("PYTHONPATH")]))
     env = {**os.environ, **SINGLE_THREAD_ENV, "PYTHONHASHSEED": "0", "PYTHONPATH": path, **MODULE_ENV.get(module, {})}
     command = ["nice", "-n", "19", sys.executable, "-m", "mutmut", *args]
-    return subprocess.run(command, cwd=project, env=env, capture_output=True, text=True, timeout=timeout)
+    with subprocess.Popen(command, cwd=project, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                          text=True) as process:
+        done = threading.Event()
+        if args[:1] == ("run",) and Path("/proc/uptime").is_file():
+            threading.Thread(target=_stop_stuck_mutants, args=(process.pid, MUTANT_WALL_SECONDS, done),
+                             daemon=True).start()
+        try:
+            stdout, stderr = process.communicate(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            process.kill()
+            process.communicate()
+            raise
+        finally:
+            done.set()
+    return subprocess.CompletedProcess(command, process.returncode, stdout, stderr)
+
+
+def _stop_stuck_mutants(parent: int, limit: float, done: threading.Event) -> None:
+    """Send SIGXCPU to every mutant process of ``parent`` older than ``limit`` wall seconds (Linux).
+
+    mutmut's own timeout counts CPU time, so a mutant blocked in a system call (a FIFO opened
+    without O_NONBLOCK, a pool waiting on a worker that no longer dies with its parent) would
+    wait forever; mutmut records the signal as a timeout, i.e. killed.
+    """
+    ticks = os.sysconf("SC_CLK_TCK")
+    while not done.wait(10.0):
+        uptime = float(Path("/proc/uptime").read_text().split()[0])
+        for stat in Path("/proc").glob("[0-9]*/stat"):
+            try:
+                fields = stat.read_text().rpartition(")")[2].split()  # state ppid ... starttime (20th)
+                if int(fields[1]) != parent or uptime - int(fields[19]) / ticks <= limit:
+                    continue
+                # Only a mutant's process (titled "mutmut: <mutant name>"), never the stats run.
+                if b"__mutmut_" in (stat.parent / "cmdline").read_bytes():
+                    os.kill(int(stat.parent.name), signal.SIGXCPU)
+            except (OSError, ValueError, IndexError):
+                continue
 
 
 def _statuses(project: Path, module: str) -> dict[str, str]:
@@ -265,6 +471,10 @@ def _classify(result: dict, equivalents: list[dict]) -> None:
             entry.update(status=kind, reason=explained["reason"])
 
 
+class StatsRunFailed(RuntimeError):
+    """mutmut could not run the module's test selection on the unmutated code."""
+
+
 def _result_path(workdir: Path, module: str) -> Path:
     return workdir / "results" / (module.replace("/", "__").removesuffix(".py") + ".json")
 
@@ -291,6 +501,10 @@ def run_module(
         log = finished.stdout[-4000:] + finished.stderr[-4000:]
     except subprocess.TimeoutExpired:
         log = f"mutmut run stopped after {timeout} s; unfinished mutants are reported as not checked"
+    if "failed to collect stats" in log:
+        # A test of the selection fails on the unmutated code: no mutant ran, keep what is stored.
+        raise StatsRunFailed(f"{module}: mutmut's stats run failed (a selected test fails without any mutant):\n"
+                             + log[-1500:])
     statuses = _statuses(project, module)
     equivalents = _equivalents()
     result = {"module": module, "generated": len(names), "sampled": len(chosen) < len(names), "seed": seed,
@@ -378,8 +592,12 @@ def main(argv: list[str] | None = None) -> int:
     modules = args.modules or list(MODULES)
     if not args.report_only:
         for module in modules:
-            result = run_module(module, args.workdir, sample=args.sample, seed=args.seed, timeout=args.timeout,
-                                rerun_open=args.rerun_open)
+            try:
+                result = run_module(module, args.workdir, sample=args.sample, seed=args.seed, timeout=args.timeout,
+                                    rerun_open=args.rerun_open)
+            except StatsRunFailed as error:
+                print(error, file=sys.stderr, flush=True)
+                continue
             s = _summary(result)
             print(f"{module}: {s['killed']}/{s['mutants'] - s['equivalent']} killed ({s['score']:.1f} %), "
                   f"{s['equivalent']} equivalent, {result['seconds']} s", flush=True)
