@@ -185,6 +185,7 @@ MODULES: dict[str, list[str]] = {
     "t2m/networks.py": ["tests/test_t2m_evaluator.py"],
     "t2m/text.py": ["tests/test_t2m_evaluator.py"],
     "t2m/_torch.py": ["tests/test_t2m_evaluator.py"],
+    "_optional_torch.py": ["tests/test_t2m_evaluator.py", "tests/test_speech_encoder.py"],
     "data/captions.py": ["tests/test_data_reader.py", "tests/test_convert_texts.py", "tests/test_pinned_round4_data.py"],
     "data/folder.py": ["tests/test_data_reader.py", "tests/test_convert_aistpp.py", "tests/test_pinned_round4_data.py"],
     "data/normalization.py": ["tests/test_data_reader.py", "tests/test_features_torch.py",

@@ -2,18 +2,12 @@
 
 from __future__ import annotations
 
-from ..exceptions import MissingDependencyError
+from .._optional_torch import install_hint
+from .._optional_torch import require_torch as _require_torch
 
-INSTALL_HINT = (
-    "the T2M evaluator bridge needs PyTorch: pip install 'motionkit[torch]' "
-    "(CPU-only build: pip install torch --index-url https://download.pytorch.org/whl/cpu)"
-)
+INSTALL_HINT = install_hint("the T2M evaluator bridge")
 
 
 def require_torch():
     """Return the ``torch`` module, or raise :class:`motionkit.MissingDependencyError`."""
-    try:
-        import torch
-    except ImportError as error:  # pragma: no cover - exercised by monkeypatching in tests
-        raise MissingDependencyError(INSTALL_HINT) from error
-    return torch
+    return _require_torch(INSTALL_HINT)

@@ -16,21 +16,10 @@ from click.testing import CliRunner
 
 import mcm
 from mcm.cli import cli
+from motionkit.synthetic import textgrid_text
 
 CLIPS = {"2_scott_0_1_1": "train", "2_scott_0_2_2": "train", "4_lawrence_0_3_3": "test"}
 FRAMES_30 = 120
-
-
-def _textgrid(words, seconds) -> str:
-    step = seconds / len(words)
-    lines = ['File type = "ooTextFile"', 'Object class = "TextGrid"', "", "xmin = 0", f"xmax = {seconds}",
-             "tiers? <exists>", "size = 1", "item []:", "    item [1]:", '        class = "IntervalTier"',
-             '        name = "words"', "        xmin = 0", f"        xmax = {seconds}",
-             f"        intervals: size = {len(words)}"]
-    for number, word in enumerate(words, 1):
-        lines += [f"        intervals [{number}]:", f"            xmin = {(number - 1) * step}",
-                  f"            xmax = {number * step}", f'            text = "{word}"']
-    return "\n".join(lines) + "\n"
 
 
 @pytest.fixture(scope="module")
@@ -51,7 +40,7 @@ def beat_folder(tmp_path_factory):
         np.savez(root / "smplxflame_30" / f"{clip}.npz", poses=poses, trans=trans, betas=np.zeros(300),
                  expressions=np.zeros((FRAMES_30, 100)), mocap_frame_rate=np.array(30))
         write_wav(root / "wave16k" / f"{clip}.wav", 0.1 * rng.standard_normal(16000 * FRAMES_30 // 30), 16000)
-        (root / "textgrid" / f"{clip}.TextGrid").write_text(_textgrid(["hello", "everyone", "today"], FRAMES_30 / 30))
+        (root / "textgrid" / f"{clip}.TextGrid").write_text(textgrid_text(["hello", "everyone", "today"], FRAMES_30 / 30))
     with open(root / "train_test_split.csv", "w", newline="") as handle:
         writer = csv.writer(handle)
         writer.writerow(["id", "type"])
