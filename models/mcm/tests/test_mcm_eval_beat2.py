@@ -55,3 +55,20 @@ def test_ground_truth_scores_through_the_speech_protocol(beat2, tmp_path):
 def test_needs_a_model_or_ground_truth(beat2, tmp_path):
     result = CliRunner().invoke(cli, ["eval", "beat2", "--data", str(beat2 / "out"), "--out", str(tmp_path)])
     assert result.exit_code == 1 and "exactly one of --checkpoint and --ground-truth" in result.output
+
+
+def test_an_earlier_report_is_kept_and_non_finite_options_are_usage_errors(beat2, tmp_path):
+    # The overwrite rule of every motionkit / mcm command: an earlier run's report is not replaced
+    # unless asked, and a NaN guidance scale is refused before any work.
+    out = tmp_path / "eval"
+    out.mkdir()
+    (out / "eval_beat2.json").write_text("earlier run")
+    result = CliRunner().invoke(cli, ["eval", "beat2", "--data", str(beat2 / "out"), "--ground-truth",
+                                      "--out", str(out)])
+    assert result.exit_code == 1 and "eval_beat2.json exists (use --overwrite to replace it)" in result.output
+    assert (out / "eval_beat2.json").read_text() == "earlier run"
+    for option, value in (("--guidance-text", "nan"), ("--steps", "0"), ("--replications", "-1")):
+        result = CliRunner().invoke(cli, ["eval", "beat2", "--data", str(beat2 / "out"), "--ground-truth",
+                                          "--out", str(tmp_path / "other"), option, value])
+        assert result.exit_code == 2 and option in result.output, (option, result.output)
+    assert not (tmp_path / "other").exists()

@@ -236,7 +236,7 @@ def eval_aist_command(data_dir, checkpoint, ground_truth, out_dir, overwrite, sp
                       replications, seed, window, overlap, steps, guidance_text, guidance_audio, device):
     """Full-length dances for every clip of the splits, scored with FID_k/FID_g/Div_k/Div_g/BAS (Bailando)."""
     from . import __version__
-    from .eval_aist import checkpoint_sampler, ground_truth_sampler, run_eval_aist
+    from .eval_aist import run_eval_aist
 
     if bool(checkpoint) == bool(ground_truth):
         raise click.ClickException("give exactly one of --checkpoint and --ground-truth")
@@ -244,19 +244,8 @@ def eval_aist_command(data_dir, checkpoint, ground_truth, out_dir, overwrite, sp
     checked_output_folder(out_dir, written, overwrite=overwrite)
     provenance = {"mcm_version": __version__, "command": "mcm eval aist"}
     try:
-        if ground_truth:
-            sampler = ground_truth_sampler(data_dir)
-            provenance.update(checkpoint=None, model="ground truth (the clips' own features)")
-        else:
-            from .checkpoint import load_checkpoint
-
-            loaded = load_checkpoint(checkpoint, device=device)
-            sampler = checkpoint_sampler(loaded, window=window, overlap=overlap, steps=steps,
-                                         guidance_text=guidance_text, guidance_audio=guidance_audio, device=device)
-            provenance.update(checkpoint=str(checkpoint), stage=loaded.meta["stage"], config=loaded.config.to_dict(),
-                              sampling={"window": window or loaded.config.max_frames, "overlap": overlap,
-                                        "steps": steps or loaded.config.ddim_steps, "sampler": loaded.config.sampler,
-                                        "guidance_text": guidance_text, "guidance_audio": guidance_audio})
+        sampler = _eval_sampler(data_dir, checkpoint, provenance, window=window, overlap=overlap, steps=steps,
+                                guidance_text=guidance_text, guidance_audio=guidance_audio, device=device)
         report = run_eval_aist(data_dir, out_dir, sampler, splits=splits, music_dir=music_dir, caption=caption,
                                reference=reference, bank=bank, replications=replications, seed=seed,
                                provenance=provenance)
@@ -267,46 +256,62 @@ def eval_aist_command(data_dir, checkpoint, ground_truth, out_dir, overwrite, sp
     _echo(f"wrote {Path(out_dir) / 'eval_aist.json'}")
 
 
+def _eval_sampler(data_dir, checkpoint, provenance: dict, *, window, overlap, steps, guidance_text, guidance_audio,
+                  device):
+    """The sampler of ``mcm eval aist`` / ``beat2``: the checkpoint's, or the clips' own features without one.
+
+    ``provenance`` gets the checkpoint, its stage and config and the sampling options (or says ground truth).
+    """
+    from .eval_aist import checkpoint_sampler, ground_truth_sampler
+
+    if checkpoint is None:
+        provenance.update(checkpoint=None, model="ground truth (the clips' own features)")
+        return ground_truth_sampler(data_dir)
+    from .checkpoint import load_checkpoint
+
+    loaded = load_checkpoint(checkpoint, device=device)
+    provenance.update(checkpoint=str(checkpoint), stage=loaded.meta["stage"], config=loaded.config.to_dict(),
+                      sampling={"window": window or loaded.config.max_frames, "overlap": overlap,
+                                "steps": steps or loaded.config.ddim_steps, "sampler": loaded.config.sampler,
+                                "guidance_text": guidance_text, "guidance_audio": guidance_audio})
+    return checkpoint_sampler(loaded, window=window, overlap=overlap, steps=steps, guidance_text=guidance_text,
+                              guidance_audio=guidance_audio, device=device)
+
+
 @eval_group.command("beat2")
 @click.option("--data", "data_dir", required=True, type=click.Path(exists=True, file_okay=False), help="Converted BEAT2 folder (motionkit convert beat).")
 @click.option("--checkpoint", type=click.Path(exists=True, dir_okay=False), help="Control (speech) checkpoint.")
 @click.option("--ground-truth", is_flag=True, help="Score the clips' own features instead of a model (the real motion's values).")
 @click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False), help="Samples and eval_beat2.json go here.")
+@click.option("--overwrite", is_flag=True, help="Replace the eval_beat2.json and rep_NN/ of an earlier run in OUT.")
 @click.option("--audio", "audio_dir", type=click.Path(exists=True, file_okay=False), help="BEAT2 wave16k/ ({id}.wav speech), for BC.")
 @click.option("--semantic", "semantic_dir", type=click.Path(exists=True, file_okay=False), help="BEAT2 sem/ ({id}.txt labels), for SRGR.")
 @click.option("--mean-vel", "mean_velocity", type=click.Path(exists=True, dir_okay=False), help="mean_vel_smplxflame_30.npy (BC's speed scale).")
 @click.option("--split", "splits", multiple=True, default=("test",), show_default=True, help="Split list(s) to evaluate; repeat.")
 @click.option("--caption", help="One caption for every clip [default: each clip's first texts/ caption].")
 @click.option("--fix", "fixes", multiple=True, help="Remove a reference quirk (names: motionkit eval --help).")
-@click.option("--replications", default=1, show_default=True, type=int)
-@click.option("--seed", default=0, show_default=True, type=int)
-@click.option("--window", type=int, help="Frames per window [default: the config's max_frames].")
-@click.option("--overlap", type=int, help="Frames shared by consecutive windows [default: window // 2].")
-@click.option("--steps", type=int, help="DDIM steps [default: the config's].")
-@click.option("--guidance-text", type=float)
-@click.option("--guidance-audio", type=float)
+@click.option("--replications", default=1, show_default=True, type=_COUNT)
+@click.option("--seed", default=0, show_default=True, type=click.IntRange(min=0))
+@click.option("--window", type=_COUNT, help="Frames per window [default: the config's max_frames].")
+@click.option("--overlap", type=click.IntRange(min=0), help="Frames shared by consecutive windows [default: window // 2].")
+@click.option("--steps", type=_COUNT, help="DDIM steps [default: the config's].")
+@click.option("--guidance-text", type=FINITE)
+@click.option("--guidance-audio", type=FINITE)
 @click.option("--device", default="cpu", show_default=True)
-def eval_beat2_command(data_dir, checkpoint, ground_truth, out_dir, audio_dir, semantic_dir, mean_velocity, splits,
+def eval_beat2_command(data_dir, checkpoint, ground_truth, out_dir, overwrite, audio_dir, semantic_dir, mean_velocity, splits,
                        caption, fixes, replications, seed, window, overlap, steps, guidance_text, guidance_audio, device):
     """Full-length co-speech motions for every clip of the splits, scored with BC / L1div (/ SRGR) at 30 FPS."""
     from . import __version__
-    from .eval_aist import checkpoint_sampler, ground_truth_sampler
     from .eval_beat2 import run_eval_beat2
 
     if bool(checkpoint) == bool(ground_truth):
         raise click.ClickException("give exactly one of --checkpoint and --ground-truth")
+    checked_output_folder(out_dir, ["eval_beat2.json", *(f"rep_{index:02d}" for index in range(replications))],
+                          overwrite=overwrite)
     provenance = {"mcm_version": __version__, "command": "mcm eval beat2"}
     try:
-        if ground_truth:
-            sampler = ground_truth_sampler(data_dir)
-            provenance.update(checkpoint=None, model="ground truth (the clips' own features)")
-        else:
-            from .checkpoint import load_checkpoint
-
-            loaded = load_checkpoint(checkpoint, device=device)
-            sampler = checkpoint_sampler(loaded, window=window, overlap=overlap, steps=steps,
-                                         guidance_text=guidance_text, guidance_audio=guidance_audio, device=device)
-            provenance.update(checkpoint=str(checkpoint), stage=loaded.meta["stage"], config=loaded.config.to_dict())
+        sampler = _eval_sampler(data_dir, checkpoint, provenance, window=window, overlap=overlap, steps=steps,
+                                guidance_text=guidance_text, guidance_audio=guidance_audio, device=device)
         report = run_eval_beat2(data_dir, out_dir, sampler, audio_dir=audio_dir, semantic_dir=semantic_dir,
                                 mean_velocity=mean_velocity, splits=splits, caption=caption,
                                 replications=replications, seed=seed, fixes=fixes, provenance=provenance)
