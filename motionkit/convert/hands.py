@@ -115,14 +115,15 @@ def hands_statistics(out, statistics_split: str = "train") -> int:
     from pathlib import Path
 
     from ..features import mean_std
-    from ..io import load_npy, save_npy
+    from ..io import load_npy, read_text_file, save_npy
 
     out = Path(out)
     available = {p.stem for p in (out / HANDS_FEATURES_DIR).glob("*.npy")}
 
     def listed(name):
         path = out / name
-        return [line.strip() for line in path.read_text().splitlines() if line.strip()] if path.is_file() else []
+        # The split lists this run wrote; read like any input (a regular file, size-limited, UTF-8).
+        return [line.strip() for line in read_text_file(path).splitlines() if line.strip()] if path.is_file() else []
 
     ids = [] if statistics_split == "all" else [i for i in listed("train.txt") if i in available]
     ids = ids or [i for i in listed(ALL_LIST) if i in available] or sorted(available)
