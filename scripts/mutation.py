@@ -191,7 +191,8 @@ MODULES: dict[str, list[str]] = {
     "data/normalization.py": ["tests/test_data_reader.py", "tests/test_features_torch.py",
                               "tests/test_pinned_round4_data.py"],
     "data/windows.py": ["tests/test_data_reader.py", "tests/test_pinned_round4_data.py"],
-    "convert/staging.py": ["tests/test_pinned_round4_convert.py", "tests/test_convert_safety.py"],
+    "convert/staging.py": ["tests/test_pinned_round4_convert.py", "tests/test_convert_safety.py",
+                           "tests/test_pinned_round5_staging.py"],
     "convert/jobs.py": ["tests/test_pinned_round4_convert.py", "tests/test_convert_aistpp.py",
                         "tests/test_convert_safety.py", "tests/test_convert_humanml3d.py"],
     "convert/runner.py": ["tests/test_convert_aistpp.py", "tests/test_convert_safety.py",
@@ -232,7 +233,7 @@ MODULES: dict[str, list[str]] = {
     "cli/study_cmd.py": ["tests/test_study_make.py", "tests/test_study_score.py"],
     # models/mcm outside the model core.  The training / long-form tests take minutes each; the
     # pinned file holds fast value tests of the same functions.
-    "mcm/longform.py": ["tests/test_pinned_round4_mcm.py",
+    "mcm/longform.py": ["tests/test_pinned_round4_mcm.py", "tests/test_pinned_round5_mcm.py",
                         "tests/test_mcm_longform.py::test_plan_covers_the_motion_exactly",
                         "tests/test_mcm_longform.py::test_inpainting_makes_the_overlaps_one_trajectory",
                         "tests/test_mcm_longform.py::test_linear_blend_fades_the_previous_tail_out"],
