@@ -124,6 +124,20 @@ def test_bvh_refusals(arrays, fps, message):
     assert str(error.value) == message
 
 
+@pytest.mark.parametrize(("arrays", "message"), [
+    ({"poses": np.full((2, 22, 3), "a")}, "poses must be a numeric array, got dtype <U1"),
+    ({"translation": np.array([[{}] * 3] * 2, dtype=object)}, "translation must be a numeric array, got dtype object"),
+    ({"rest": np.full((24, 3), "x")}, "rest_joints must be a numeric array, got dtype <U1"),
+    ({"poses": np.zeros((0, 22, 3)), "translation": np.zeros((0, 3))}, "poses have no frames"),
+])
+def test_bvh_names_the_array_it_refuses(arrays, message):
+    # Each array named as the caller passed it (the message is all a CLI user sees).
+    rest = arrays.pop("rest", SMPL_MALE_REST_JOINTS)
+    with pytest.raises(ParameterError) as error:
+        _bvh(rest=rest, **arrays)
+    assert str(error.value) == message
+
+
 def test_bvh_of_a_slow_frame_rate_and_a_short_rest_skeleton_is_refused():
     assert "Frame Time: 2.00000000" in _bvh(fps=0.5)
     with pytest.raises(ParameterError, match=r"got \(2, 3\) and \(21, 3\)$"):
