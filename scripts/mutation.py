@@ -110,7 +110,8 @@ MODULES: dict[str, list[str]] = {
               "tests/test_body_model_files.py", "tests/test_pinned_round4_io.py"],
     "util.py": ["tests/test_pinned_metrics.py", "tests/test_pinned_round3_metrics.py", "tests/test_pinned_features.py",
                 "tests/test_pinned_round3_features.py", "tests/test_hostile_values.py", "tests/test_pinned_batch.py",
-                "tests/test_pinned_beats.py", "tests/test_pinned_resample.py", "tests/test_pinned_round4_util.py"],
+                "tests/test_pinned_beats.py", "tests/test_pinned_resample.py", "tests/test_pinned_round4_util.py",
+                "tests/test_pinned_round5_util.py"],
     "aist_names.py": ["tests/test_aist_names.py", "tests/test_pinned_beats.py", "tests/test_convert_mirror.py",
                       "tests/test_pinned_round4_dance.py", "tests/test_pinned_round4_util.py"],
     # Not test_parallel.py's featurisation test nor test_pinned_batch.py: 10-40 s per mutant (the

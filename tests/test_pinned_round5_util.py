@@ -1,0 +1,36 @@
+"""Pins of motionkit.util's survivors (issue 25): hashing past the input size limit, the finite-feature
+message, float32 inputs of valid_numeric.  Expectations: hashlib on the same bytes, the message format
+of every validator, numpy's own dtypes."""
+
+from __future__ import annotations
+
+import hashlib
+
+import numpy as np
+import pytest
+
+from motionkit import ParameterError
+from motionkit.util import sha256_file, valid_feature_matrix, valid_numeric
+
+
+def test_sha256_streams_files_larger_than_the_input_limit(tmp_path, monkeypatch):
+    # The resume hash of a converter input must not be capped by MOTIONKIT_MAX_INPUT_BYTES (it streams).
+    data = np.random.default_rng(0).bytes(4096)
+    (tmp_path / "big.npz").write_bytes(data)
+    monkeypatch.setenv("MOTIONKIT_MAX_INPUT_BYTES", "100")
+    assert sha256_file(tmp_path / "big.npz") == hashlib.sha256(data).hexdigest()
+
+
+def test_non_finite_features_are_named():
+    features = np.zeros((3, 4))
+    features[1, 2] = np.nan
+    with pytest.raises(ParameterError) as error:
+        valid_feature_matrix(features, name="generated features")
+    assert str(error.value) == ("generated features contains NaN or inf values (1 entries, first at index (1, 2)); "
+                                "expected finite numbers")
+
+
+@pytest.mark.parametrize("dtype", [np.float16, np.float32, np.float64, np.int8, np.uint64])
+def test_valid_numeric_keeps_every_real_dtype(dtype):
+    array = np.arange(4).astype(dtype)
+    assert valid_numeric(array, name="beats").dtype == dtype
