@@ -113,7 +113,8 @@ MODULES: dict[str, list[str]] = {
                 "tests/test_pinned_beats.py", "tests/test_pinned_resample.py", "tests/test_pinned_round4_util.py",
                 "tests/test_pinned_round5_util.py"],
     "aist_names.py": ["tests/test_aist_names.py", "tests/test_pinned_beats.py", "tests/test_convert_mirror.py",
-                      "tests/test_pinned_round4_dance.py", "tests/test_pinned_round4_util.py"],
+                      "tests/test_pinned_round4_dance.py", "tests/test_pinned_round4_util.py",
+                      "tests/test_pinned_round5_util.py"],
     # Not test_parallel.py's featurisation test nor test_pinned_batch.py: 10-40 s per mutant (the
     # numba kernels compiled again in every worker of the mutated copy).
     "parallel.py": ["tests/test_pinned_round4_util.py", "tests/test_pinned_round3_batch.py",

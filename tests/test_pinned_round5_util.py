@@ -34,3 +34,13 @@ def test_non_finite_features_are_named():
 def test_valid_numeric_keeps_every_real_dtype(dtype):
     array = np.arange(4).astype(dtype)
     assert valid_numeric(array, name="beats").dtype == dtype
+
+
+def test_only_a_whole_music_token_after_the_name_is_the_generated_for_music():
+    from motionkit.aist_names import music_id_of
+
+    # FACT's {name}_{music} (and "-" / "_-" separators) name the music generated for ...
+    assert music_id_of("gBR_sBM_cAll_d04_mBR0_ch01_mPO1") == "mPO1"
+    assert music_id_of("gBR_sBM_cAll_d04_mBR0_ch01-_mPO1") == "mPO1"
+    # ... a token that merely ends in a music id does not: the sequence's own music.
+    assert music_id_of("gBR_sBM_cAll_d04_mBR0_ch01_XmPO1") == "mBR0"
