@@ -117,7 +117,8 @@ MODULES: dict[str, list[str]] = {
                       "tests/test_pinned_round5_util.py"],
     # Not test_parallel.py's featurisation test nor test_pinned_batch.py: 10-40 s per mutant (the
     # numba kernels compiled again in every worker of the mutated copy).
-    "parallel.py": ["tests/test_pinned_round4_util.py", "tests/test_pinned_round3_batch.py",
+    "parallel.py": ["tests/test_pinned_round4_util.py", "tests/test_pinned_round5_util.py",
+                    "tests/test_pinned_round3_batch.py",
                     "tests/test_parallel.py::test_results_in_order_in_process_and_in_a_pool",
                     "tests/test_parallel.py::test_a_crashed_worker_fails_only_its_item"],
     "report.py": ["tests/test_pinned_round4_report.py", "tests/test_t2m_evaluation.py", "tests/test_hostile_eval.py"],

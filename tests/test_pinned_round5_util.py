@@ -44,3 +44,65 @@ def test_only_a_whole_music_token_after_the_name_is_the_generated_for_music():
     assert music_id_of("gBR_sBM_cAll_d04_mBR0_ch01-_mPO1") == "mPO1"
     # ... a token that merely ends in a music id does not: the sequence's own music.
     assert music_id_of("gBR_sBM_cAll_d04_mBR0_ch01_XmPO1") == "mBR0"
+
+
+def _pid_after(state, item):
+    import os
+    import time
+
+    time.sleep(state)
+    return os.getpid()
+
+
+def _blas_threads(state, item):
+    from threadpoolctl import threadpool_info
+
+    return sorted({entry["num_threads"] for entry in threadpool_info()})
+
+
+def test_a_pool_has_as_many_workers_as_jobs_asked():
+    from motionkit.parallel import map_jobs
+
+    # Six busy items, three jobs: three processes (not one per core, not one per item).
+    assert len(set(map_jobs(_pid_after, list(range(6)), state=0.3, jobs=3))) == 3
+
+
+def test_a_worker_that_outlives_the_watchdogs_first_look_keeps_running():
+    from motionkit.parallel import WorkerCrash, map_jobs
+
+    # The parent watchdog checks every second; a live parent must not be taken for a dead one.
+    results = map_jobs(_pid_after, [0, 1], state=1.6, jobs=2)
+    assert not any(isinstance(result, WorkerCrash) for result in results)
+
+
+def test_pool_workers_limit_blas_to_one_thread_whatever_the_parent_uses():
+    pytest.importorskip("threadpoolctl")
+    from threadpoolctl import threadpool_info, threadpool_limits
+
+    from motionkit.parallel import map_jobs
+
+    if not threadpool_info():
+        pytest.skip("no BLAS / OpenMP pool loaded")
+    with threadpool_limits(2):  # the forked workers start from the parent's two threads
+        assert map_jobs(_blas_threads, [0, 1], state=None, jobs=2) == [[1], [1]]
+        assert map_jobs(_blas_threads, [0], state=None, jobs=1) == [[1]]
+
+
+def test_the_progress_bar_gets_an_empty_label_by_default():
+    import contextlib
+
+    from motionkit.parallel import map_jobs
+
+    calls = []
+
+    class Bar:
+        def update(self, n):
+            pass
+
+    @contextlib.contextmanager
+    def progress(total, label):
+        calls.append((total, label))
+        yield Bar()
+
+    map_jobs(_blas_threads, [0, 1], state=None, jobs=1, progress=progress)
+    assert calls == [(2, "")]
