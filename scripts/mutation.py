@@ -316,7 +316,7 @@ def _prepare(module: str, workdir: Path) -> Path:
     tests = [t for t in MODULES[module] if (copy / project / t.partition("::")[0]).is_file()]
     # Beside tests/ (mutmut's default): the root conftest.py (one torch thread) and cli/, which
     # a few tests import as ``cli.main``.
-    also_copy = [name for name in ("conftest.py", "cli") if (copy / project / name).exists()]
+    also_copy = [name for name in ("conftest.py", "cli", "scripts") if (copy / project / name).exists()]
     config = [
         "[mutmut]",
         f"source_paths = {source}",

@@ -132,9 +132,9 @@ def test_bvh_refusals(arrays, fps, message):
 ])
 def test_bvh_names_the_array_it_refuses(arrays, message):
     # Each array named as the caller passed it (the message is all a CLI user sees).
-    rest = arrays.pop("rest", SMPL_MALE_REST_JOINTS)
+    others = {name: value for name, value in arrays.items() if name != "rest"}  # the parameters are shared
     with pytest.raises(ParameterError) as error:
-        _bvh(rest=rest, **arrays)
+        _bvh(rest=arrays.get("rest", SMPL_MALE_REST_JOINTS), **others)
     assert str(error.value) == message
 
 
