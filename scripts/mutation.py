@@ -220,7 +220,7 @@ MODULES: dict[str, list[str]] = {
     # The CLI (package motionkit_cli): CliRunner tests, in process.
     "cli/main.py": ["tests/test_hostile_eval.py", "tests/test_dance_eval.py"],
     "cli/entry.py": ["tests/test_hostile_eval.py", "tests/test_dance_eval.py", "tests/test_convert_safety.py"],
-    "cli/output_paths.py": ["tests/test_export_bvh.py", "tests/test_export_mesh.py", "tests/test_hostile_io.py"],
+    "cli/output_paths.py": ["tests/test_pinned_round5_cli.py", "tests/test_export_bvh.py", "tests/test_export_mesh.py", "tests/test_hostile_io.py"],
     "cli/eval_cmd.py": ["tests/test_dance_eval.py", "tests/test_hostile_eval.py", "tests/test_t2m_evaluation.py"],
     "cli/convert_cmd.py": ["tests/test_convert_aistpp.py", "tests/test_convert_humanml3d.py",
                            "tests/test_convert_beat2.py", "tests/test_convert_mirror.py"],
