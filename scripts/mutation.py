@@ -314,9 +314,10 @@ def _prepare(module: str, workdir: Path) -> Path:
         shutil.copytree(copy / "cli", copy / CLI_PACKAGE)
     # An entry may name one test (``path::name``): the fast tests of a file whose others take minutes.
     tests = [t for t in MODULES[module] if (copy / project / t.partition("::")[0]).is_file()]
-    # Beside tests/ (mutmut's default): the root conftest.py (one torch thread) and cli/, which
-    # a few tests import as ``cli.main``.
-    also_copy = [name for name in ("conftest.py", "cli", "scripts") if (copy / project / name).exists()]
+    # Beside tests/ (mutmut's default): the root conftest.py (one torch thread), cli/ (which a
+    # few tests import as ``cli.main``), scripts/ and docs/ (the co-speech worked example runs
+    # scripts/cospeech_example.py and compares its numbers with docs/cospeech_metrics.md).
+    also_copy = [name for name in ("conftest.py", "cli", "scripts", "docs") if (copy / project / name).exists()]
     config = [
         "[mutmut]",
         f"source_paths = {source}",
