@@ -362,6 +362,10 @@ def _parse_npy_header(
             raise ValueError(f"unsupported .npy format version {version}")
     except (ValueError, SyntaxError, EOFError, UnicodeDecodeError) as error:
         raise InputFileError(f"{source}: not a valid .npy file ({error})") from None
+    # numpy's header reader accepts negative dimensions; an even number of them gives a positive
+    # byte count that the size checks below would let through.
+    if any(dimension < 0 for dimension in shape):
+        raise InputFileError(f"{source}: not a valid .npy file (header claims shape {tuple(shape)})")
     offset = (handle.tell() - start) if handle.seekable() else None
     if allow_object and dtype == np.dtype(object):
         return NpyHeader(tuple(shape), dtype, bool(fortran_order), offset or 0, 0)

@@ -220,19 +220,20 @@ def test_argument_limits_win_over_smaller_environment_limits(monkeypatch, tmp_pa
         f"{path}: claims 5 frames, more than the limit of 2 (raise it with max_frames= or MOTIONKIT_MAX_FRAMES)")
 
 
-def test_unloadable_shape_named_in_one_line(tmp_path):
-    # A header with two negative dimensions claims 6 * 8 bytes, which the file holds, so the header
-    # checks pass; numpy then refuses to shape the data (its own message, read back here with numpy's
-    # reader).  The only real file found that passes the header checks and fails numpy's read: if the
-    # header check learns to refuse negative dimensions, this test needs another such file.
+def test_negative_dimensions_are_refused_from_the_header(tmp_path):
+    # Two negative dimensions claim 6 * 8 bytes, which the file holds: numpy's header reader takes
+    # them, and only its array reader would refuse.  The header check names the shape instead.
     stream = io.BytesIO()
     npy_format.write_array_header_1_0(stream, {"descr": "<f8", "fortran_order": False, "shape": (-2, -3)})
     stream.write(bytes(48))
     path = tmp_path / "negative.npy"
     path.write_bytes(stream.getvalue())
-    with open(path, "rb") as handle, pytest.raises(ValueError) as numpy_error:
-        npy_format.read_array(handle, allow_pickle=False)
-    assert _message(InputFileError, load_npy, path) == f"{path}: not a valid .npy file ({numpy_error.value})"
+    stream.seek(0)
+    npy_format.read_magic(stream)
+    assert npy_format.read_array_header_1_0(stream)[0] == (-2, -3)  # numpy's header reader takes them
+    message = f"{path}: not a valid .npy file (header claims shape (-2, -3))"
+    assert _message(InputFileError, read_npy_header, path) == message
+    assert _message(InputFileError, load_npy, path) == message
 
 
 def test_union_dtype_with_fields_refused():
