@@ -83,6 +83,7 @@ MODULES: dict[str, list[str]] = {
     "metrics/diversity.py": ["tests/test_dance_fid.py", "tests/test_t2m_metrics.py", "tests/test_pinned_metrics.py",
                              "tests/test_pinned_round3_metrics.py"],
     "metrics/fid.py": ["tests/test_dance_fid.py", "tests/test_t2m_metrics.py", "tests/test_pinned_metrics.py",
+                       "tests/test_pinned_round5_speech.py",
                        "tests/test_pinned_round3_metrics.py"],
     "metrics/pfc.py": ["tests/test_dance_pfc.py", "tests/test_pinned_metrics.py",
                        "tests/test_pinned_round3_metrics.py"],
@@ -148,7 +149,8 @@ MODULES: dict[str, list[str]] = {
     # Co-speech (issue 24) and the user study (issue 26).
     "metrics/beat_consistency.py": ["tests/test_speech_metrics.py", "tests/test_speech_eval.py"],
     "metrics/face.py": ["tests/test_speech_metrics.py", "tests/test_speech_eval.py"],
-    "metrics/fgd.py": ["tests/test_speech_metrics.py", "tests/test_speech_eval.py"],
+    "metrics/fgd.py": ["tests/test_pinned_round5_speech.py", "tests/test_speech_metrics.py",
+                       "tests/test_speech_eval.py"],
     "metrics/l1div.py": ["tests/test_pinned_round5_speech.py", "tests/test_speech_metrics.py",
                          "tests/test_speech_eval.py"],
     "metrics/srgr.py": ["tests/test_speech_metrics.py", "tests/test_speech_eval.py"],

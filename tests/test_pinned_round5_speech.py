@@ -53,3 +53,42 @@ def test_l1div_refusals(clips, options, message):
     with pytest.raises(ParameterError) as error:
         l1_diversity(clips, **options)
     assert str(error.value) == message
+
+
+def test_fgd_of_two_rank_one_sets_by_hand():
+    from motionkit.metrics.fgd import fgd
+
+    # Two rows each: means (1, 3) and (2, 1), |diff|^2 = 5; covariances (ddof 1) [[2, 4], [4, 8]] = u u^T
+    # and [[2, 2], [2, 2]] = w w^T with u = (sqrt 2, sqrt 8), w = (sqrt 2, sqrt 2): traces 10 + 4, and
+    # tr sqrt(S1 S2) = u.w = 6 (one non-zero eigenvalue, (u.w)^2).  5 + 14 - 2 * 6 = 7.
+    pred = np.array([[0.0, 1.0], [2.0, 5.0]])
+    gt = np.array([[1.0, 0.0], [3.0, 2.0]])
+    assert fgd(pred, gt, eps=0.0) == pytest.approx(7.0, abs=1e-12)
+
+
+@pytest.mark.parametrize(("pred", "gt", "options", "message"), [
+    (np.zeros((1, 3)), np.zeros((5, 3)), {}, "pred must have at least 2 rows and 1 column, got shape (1, 3)"),
+    (np.zeros((5, 3)), np.zeros((1, 3)), {}, "gt must have at least 2 rows and 1 column, got shape (1, 3)"),
+    (np.zeros((5, 3)), np.zeros((5, 3)), {"eps": "x"}, "eps must be a number >= 0, got 'x'"),
+    (np.zeros((5, 3)), np.zeros((5, 3)), {"eps": -1.0}, "eps must be a number >= 0, got -1.0"),
+    (np.array([[1e200, 0.0], [-1e200, 1.0]]), np.zeros((5, 2)), {},
+     "pred features are too large for a covariance (largest |value| 1e+200); normalise them first (normalize_by)"),
+])
+def test_fgd_refusals(pred, gt, options, message):
+    from motionkit.metrics.fgd import fgd
+
+    with np.errstate(all="raise"):
+        with pytest.raises(ParameterError) as error:
+            fgd(pred, gt, **options)
+    assert str(error.value) == message
+
+
+def test_fgd_overflow_in_the_distance_is_its_own_error():
+    from motionkit.metrics.fgd import fgd
+
+    # Finite means and covariances (the rows are equal: covariance 0), but |mu1 - mu2|^2 = 1e400.
+    with np.errstate(all="raise"):
+        with pytest.raises(ParameterError) as error:
+            fgd(np.full((2, 1), 1e200), np.zeros((2, 1)), eps=0.0)
+    assert str(error.value) == ("fgd (features too large for a covariance) overflowed to a non-finite value; the "
+                                "inputs are too large (or the frame rate too high) for float arithmetic")

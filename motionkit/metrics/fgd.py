@@ -19,8 +19,7 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from ..exceptions import ParameterError
-from ..util import valid_feature_matrix
-from .fid import _trace_sqrt_product
+from .fid import _trace_sqrt_product, feature_statistics
 from .validation import finite_result
 
 __all__ = ["fgd", "FGD_EPS"]
@@ -47,23 +46,20 @@ def fgd(pred, gt, *, eps: float = FGD_EPS) -> float:
     >>> abs(fgd(feats, feats)) < 1e-5
     True
     """
-    pred = valid_feature_matrix(pred, name="pred", min_rows=2)
-    gt = valid_feature_matrix(gt, name="gt", min_rows=2)
-    if pred.shape[1] != gt.shape[1]:
-        raise ParameterError(f"pred and gt must have the same feature dimension, got {pred.shape[1]} and {gt.shape[1]}")
-    try:
-        eps = float(eps)
-    except (TypeError, ValueError):
-        raise ParameterError(f"eps must be a number >= 0, got {eps!r}") from None
-    if not np.isfinite(eps) or eps < 0:
-        raise ParameterError(f"eps must be a number >= 0, got {eps!r}")
-    # 240 x 240 eigendecompositions: one BLAS thread is ~40 ms, a contended pool of them seconds.
-    with np.errstate(over="ignore", invalid="ignore"), threadpool_limits(limits=1, user_api="blas"):
-        mu1, mu2 = pred.mean(axis=0), gt.mean(axis=0)
-        sigma1 = np.atleast_2d(np.cov(pred, rowvar=False))
-        sigma2 = np.atleast_2d(np.cov(gt, rowvar=False))
-        ridge = np.eye(len(sigma1)) * eps
-        diff = mu1 - mu2
-        value = (diff @ diff + np.trace(sigma1) + np.trace(sigma2)
-                 - 2.0 * _trace_sqrt_product(sigma1 + ridge, sigma2 + ridge))
+    # 240 x 240 covariances and eigendecompositions: one BLAS thread is ~40 ms, a contended pool
+    # of them seconds.
+    with threadpool_limits(limits=1, user_api="blas"):
+        statistics = feature_statistics(pred, gt)
+        (mu1, sigma1), (mu2, sigma2) = statistics["pred"], statistics["gt"]
+        try:
+            eps = float(eps)
+        except (TypeError, ValueError):
+            raise ParameterError(f"eps must be a number >= 0, got {eps!r}") from None
+        if not np.isfinite(eps) or eps < 0:
+            raise ParameterError(f"eps must be a number >= 0, got {eps!r}")
+        with np.errstate(over="ignore", invalid="ignore"):
+            ridge = np.eye(len(sigma1)) * eps
+            diff = mu1 - mu2
+            value = (diff @ diff + np.trace(sigma1) + np.trace(sigma2)
+                     - 2.0 * _trace_sqrt_product(sigma1 + ridge, sigma2 + ridge))
     return float(finite_result(value, "fgd (features too large for a covariance)"))

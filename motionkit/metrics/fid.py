@@ -93,6 +93,31 @@ def frechet_distance(mu1, sigma1, mu2, sigma2) -> float:
     return float(finite_result(value, "frechet_distance"))
 
 
+def feature_statistics(pred, gt) -> dict:
+    """``{"pred": (mean, cov), "gt": (mean, cov)}`` of two validated feature sets (``np.cov``, ddof=1).
+
+    Shared by FID and FGD: each set needs >= 2 rows and the same dimension, and
+    finite features whose covariance overflows are named as such (not "sigma1
+    contains NaN" further down).
+    """
+    pred = valid_feature_matrix(pred, name="pred", min_rows=2)
+    gt = valid_feature_matrix(gt, name="gt", min_rows=2)
+    if pred.shape[1] != gt.shape[1]:
+        raise ParameterError(f"pred and gt must have the same feature dimension, got {pred.shape[1]} and {gt.shape[1]}")
+    with np.errstate(over="ignore", invalid="ignore"):
+        statistics = {
+            "pred": (pred.mean(axis=0), np.atleast_2d(np.cov(pred, rowvar=False))),
+            "gt": (gt.mean(axis=0), np.atleast_2d(np.cov(gt, rowvar=False))),
+        }
+    for name, (mean, cov) in statistics.items():
+        if not (np.all(np.isfinite(mean)) and np.all(np.isfinite(cov))):
+            raise ParameterError(
+                f"{name} features are too large for a covariance (largest |value| "
+                f"{np.max(np.abs(pred if name == 'pred' else gt)):.3g}); normalise them first (normalize_by)"
+            )
+    return statistics
+
+
 def fid(pred, gt) -> float:
     """Fréchet distance between the feature sets ``pred`` and ``gt``.
 
@@ -131,22 +156,7 @@ def fid(pred, gt) -> float:
     >>> abs(fid(feats, feats)) < 1e-6
     True
     """
-    pred = valid_feature_matrix(pred, name="pred", min_rows=2)
-    gt = valid_feature_matrix(gt, name="gt", min_rows=2)
-    if pred.shape[1] != gt.shape[1]:
-        raise ParameterError(f"pred and gt must have the same feature dimension, got {pred.shape[1]} and {gt.shape[1]}")
-    with np.errstate(over="ignore", invalid="ignore"):
-        statistics = {
-            "pred": (pred.mean(axis=0), np.atleast_2d(np.cov(pred, rowvar=False))),
-            "gt": (gt.mean(axis=0), np.atleast_2d(np.cov(gt, rowvar=False))),
-        }
-    for name, (mean, cov) in statistics.items():
-        if not (np.all(np.isfinite(mean)) and np.all(np.isfinite(cov))):
-            # Finite features whose covariance overflows: say so, not "sigma1 contains NaN".
-            raise ParameterError(
-                f"{name} features are too large for a covariance (largest |value| "
-                f"{np.max(np.abs(pred if name == 'pred' else gt)):.3g}); normalise them first (normalize_by)"
-            )
+    statistics = feature_statistics(pred, gt)
     return frechet_distance(*statistics["pred"], *statistics["gt"])
 
 
