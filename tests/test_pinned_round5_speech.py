@@ -25,8 +25,13 @@ def test_l1div_of_joint_arrays_and_single_frames():
     assert l1_diversity([np.array([[1.0, 2.0]])]) == 0.0  # one frame: its own mean
 
 
-def test_l1div_overflow_is_its_own_error_under_raising_errstate():
-    huge = np.array([[1e308], [-1e308]])
+@pytest.mark.parametrize("rows", ["overflow", "inf_minus_inf"])
+def test_l1div_overflow_is_its_own_error_under_raising_errstate(rows):
+    if rows == "overflow":
+        huge = np.array([[1e308], [-1e308]])
+    else:  # numpy's 8-way unrolled sum meets +inf and -inf partial sums: an invalid operation
+        huge = np.zeros((16, 1))
+        huge[[0, 8]], huge[[1, 9]] = 1e308, -1e308
     with np.errstate(all="raise"):
         for center in ("clip", "set"):
             with pytest.raises(ParameterError) as error:
