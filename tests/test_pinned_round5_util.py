@@ -106,3 +106,27 @@ def test_the_progress_bar_gets_an_empty_label_by_default():
 
     map_jobs(_blas_threads, [0, 1], state=None, jobs=1, progress=progress)
     assert calls == [(2, "")]
+
+
+def _logged_or_crash(log_path, item):
+    import os
+    import signal
+    import time
+
+    with open(log_path, "a") as log:
+        log.write(f"{item}\n")
+    if item == "crash":
+        time.sleep(0.5)  # the other item is long finished by then
+        os.kill(os.getpid(), signal.SIGKILL)
+    return item.upper()
+
+
+@pytest.mark.skipif(not __import__("sys").platform.startswith("linux"), reason="fork pools")
+def test_results_finished_before_a_crash_are_kept_not_run_again(tmp_path):
+    from motionkit.parallel import WorkerCrash, map_jobs
+
+    log = tmp_path / "runs.txt"
+    results = map_jobs(_logged_or_crash, ["crash", "fast"], state=str(log), jobs=2)
+    assert isinstance(results[0], WorkerCrash) and results[1] == "FAST"
+    # "crash" ran twice (the pool, then its own one-worker pool that names it); "fast" once.
+    assert sorted(log.read_text().split()) == ["crash", "crash", "fast"]
