@@ -148,7 +148,8 @@ def speech_motion_beats(positions, *, fps: float = 30.0, speed_scale=None, joint
     # The reference's ``j in np.where(vel > threshold)``: an index past the clip is never above it.
     inside = checked_at < len(normalised)
     above = np.zeros_like(inside)
-    above[inside] = normalised[checked_at[inside], np.asarray(joints)[columns[inside]]] > threshold
+    # int64 joints: ``np.asarray([])`` would be float and refuse to index when no joint is scored.
+    above[inside] = normalised[checked_at[inside], np.asarray(joints, dtype=np.int64)[columns[inside]]] > threshold
     return [np.sort(frames[above & (columns == index)]).astype(np.int64) for index in range(len(joints))]
 
 
