@@ -201,7 +201,7 @@ MODULES: dict[str, list[str]] = {
     "data/windows.py": ["tests/test_data_reader.py", "tests/test_pinned_round4_data.py"],
     "convert/staging.py": ["tests/test_pinned_round4_convert.py", "tests/test_convert_safety.py",
                            "tests/test_pinned_round5_staging.py"],
-    "convert/jobs.py": ["tests/test_pinned_round4_convert.py", "tests/test_convert_aistpp.py",
+    "convert/jobs.py": ["tests/test_pinned_round5_jobs.py", "tests/test_pinned_round4_convert.py", "tests/test_convert_aistpp.py",
                         "tests/test_convert_safety.py", "tests/test_convert_humanml3d.py"],
     "convert/runner.py": ["tests/test_convert_aistpp.py", "tests/test_convert_safety.py",
                           "tests/test_pinned_round4_convert.py"],
