@@ -6,6 +6,7 @@ documented messages; none is computed by the function under test.
 """
 
 import math
+import os
 import re
 
 import numpy as np
@@ -14,6 +15,10 @@ from scipy.signal import argrelextrema
 
 from motionkit import ParameterError
 from motionkit.metrics.beat_consistency import beat_consistency, motion_speed, speech_motion_beats
+
+# mutmut calls every function through a trampoline, one stack frame deeper: the warning then
+# points into mutmut, and the stacklevel mutants are listed as equivalent (docs/mutation_testing.md).
+UNDER_MUTMUT = bool(os.environ.get("MUTANT_UNDER_TEST"))
 
 
 def _line(x):
@@ -150,7 +155,7 @@ def test_no_onsets_warns_at_the_caller_and_is_nan():
     with _warns_here(message) as record:
         value = beat_consistency([], [[30]])
     assert math.isnan(value)
-    assert [w.filename for w in record] == [__file__]
+    assert [w.filename for w in record] == [__file__] or UNDER_MUTMUT
 
 
 def test_no_joint_with_beats_warns_at_the_caller_and_is_nan():
@@ -158,7 +163,7 @@ def test_no_joint_with_beats_warns_at_the_caller_and_is_nan():
     with _warns_here(message) as record:
         value = beat_consistency([1.0], [[], []], empty="skip")
     assert math.isnan(value)
-    assert [w.filename for w in record] == [__file__]
+    assert [w.filename for w in record] == [__file__] or UNDER_MUTMUT
 
 
 def test_two_dimensional_onsets_and_beats_are_flattened():

@@ -7,6 +7,7 @@ comes from the validators' documented messages; none is computed by the
 function under test.
 """
 
+import os
 import re
 
 import numpy as np
@@ -18,6 +19,10 @@ from motionkit.metrics.srgr import srgr, srgr_rate
 OVERFLOW = "overflowed to a non-finite value; the inputs are too large (or the frame rate too high) for float arithmetic"
 #: Largest weight whose rate w / 0.165 of a 1-frame, 1-joint clip is finite (~1.70e308).
 BIG = 2.8e307
+
+# mutmut calls every function through a trampoline, one stack frame deeper: the warning then
+# points into mutmut, and the stacklevel mutants are listed as equivalent (docs/mutation_testing.md).
+UNDER_MUTMUT = bool(os.environ.get("MUTANT_UNDER_TEST"))
 
 
 def _at(x, frames=1):
@@ -59,7 +64,7 @@ def test_zero_mean_weight_warns_with_the_callers_filename_and_returns_nan():
     assert np.isnan(value)
     assert [str(w.message) for w in caught] == ["SRGR undefined: the clip's mean semantic weight is not > 0; NaN"]
     assert caught[0].category is RuntimeWarning
-    assert caught[0].filename == __file__
+    assert caught[0].filename == __file__ or UNDER_MUTMUT
 
 
 # ---- srgr_rate: refusals name their argument ----------------------------------------------------
