@@ -142,7 +142,7 @@ MODULES: dict[str, list[str]] = {
     "body/shape_fit.py": ["tests/test_body_fit.py", "tests/test_fit_command.py"],
     "body/pose_resample.py": ["tests/test_body_fit.py", "tests/test_fit_command.py"],
     "body/face.py": ["tests/test_speech_eval.py", "tests/test_speech_metrics.py"],
-    "skeleton_spec.py": ["tests/test_skeleton_spec.py", "tests/test_convert_hands.py", "tests/test_t2m_kit_evaluator.py",
+    "skeleton_spec.py": ["tests/test_pinned_round5_skeleton.py", "tests/test_skeleton_spec.py", "tests/test_convert_hands.py", "tests/test_t2m_kit_evaluator.py",
                          "tests/test_hml263.py"],
     "audio/files.py": ["tests/test_hostile_round2.py", "tests/test_convert_aistpp.py", "tests/test_speech_eval.py"],
     "audio/onsets.py": ["tests/test_speech_metrics.py", "tests/test_speech_eval.py"],
