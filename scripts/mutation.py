@@ -145,11 +145,11 @@ MODULES: dict[str, list[str]] = {
     "skeleton_spec.py": ["tests/test_pinned_round5_skeleton.py", "tests/test_skeleton_spec.py", "tests/test_convert_hands.py", "tests/test_t2m_kit_evaluator.py",
                          "tests/test_hml263.py"],
     "audio/files.py": ["tests/test_hostile_round2.py", "tests/test_convert_aistpp.py", "tests/test_speech_eval.py"],
-    "audio/onsets.py": ["tests/test_speech_metrics.py", "tests/test_speech_eval.py"],
+    "audio/onsets.py": ["tests/test_pinned_round5_onsets.py", "tests/test_speech_metrics.py", "tests/test_speech_eval.py"],
     # Co-speech (issue 24) and the user study (issue 26).
     "metrics/beat_consistency.py": ["tests/test_pinned_round5_bc.py", "tests/test_speech_metrics.py",
                                     "tests/test_speech_eval.py"],
-    "metrics/face.py": ["tests/test_speech_metrics.py", "tests/test_speech_eval.py"],
+    "metrics/face.py": ["tests/test_pinned_round5_face.py", "tests/test_speech_metrics.py", "tests/test_speech_eval.py"],
     "metrics/fgd.py": ["tests/test_pinned_round5_speech.py", "tests/test_speech_metrics.py",
                        "tests/test_speech_eval.py"],
     "metrics/l1div.py": ["tests/test_pinned_round5_speech.py", "tests/test_speech_metrics.py",
