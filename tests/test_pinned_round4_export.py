@@ -167,10 +167,12 @@ def test_skeleton_meshes_put_a_sphere_on_every_joint_and_a_capsule_on_every_bone
     joints = _t_pose().astype(np.float32)
     vertices, faces = skeleton_meshes(joints, bone_radius=0.025, joint_radius=0.04)
     joints = joints.astype(np.float64)  # the positions the meshes are built from (float32 input widened)
+    # The parts are trimesh's own (their vertex counts depend on its version: a capsule of
+    # count [8, 8] has 50 vertices in trimesh 4.0, 66 in 5.x).
     sphere = trimesh.creation.icosphere(subdivisions=1)  # 42 vertices, 80 faces
     capsule = trimesh.creation.capsule(height=1.0, radius=1.0, count=[8, 8])
     ns, nc = len(sphere.vertices), len(capsule.vertices)
-    assert (ns, nc) == (42, 66)
+    assert (ns, len(sphere.faces)) == (42, 80)
     assert vertices.shape == (2, 22 * ns + 21 * nc, 3) and vertices.dtype == np.float64
     assert faces.shape == (22 * len(sphere.faces) + 21 * len(capsule.faces), 3)
     assert np.all(np.isfinite(vertices))
@@ -199,8 +201,8 @@ def test_skeleton_mesh_defaults_and_inputs():
     joints = _t_pose()[:1]
     vertices, _ = skeleton_meshes(np.concatenate([joints, np.zeros((1, 2, 3))], axis=1))  # 24 joints: first 22
     np.testing.assert_allclose(np.linalg.norm(vertices[0, :42] - joints[0, 0], axis=1), 0.03)
-    first = 22 * 42
-    distance = _distance_to_segment(vertices[0, first:first + 66], joints[0, 0], joints[0, 1])
+    first, nc = 22 * 42, len(trimesh.creation.capsule(height=1.0, radius=1.0, count=[8, 8]).vertices)
+    distance = _distance_to_segment(vertices[0, first:first + nc], joints[0, 0], joints[0, 1])
     np.testing.assert_allclose(distance, 0.02, atol=1e-9)
     with pytest.raises(ParameterError, match=r"^joints must have at least 22 joints, got shape \(1, 21, 3\)$"):
         skeleton_meshes(joints[:, :21])
