@@ -184,7 +184,7 @@ MODULES: dict[str, list[str]] = {
     "export/smpl_params.py": ["tests/test_export_mesh.py", "tests/test_pinned_round4_export.py"],
     "evaluation/dance_protocol.py": ["tests/test_pinned_round4_dance.py", "tests/test_dance_eval.py",
                                      "tests/test_hostile_eval.py", "tests/test_viz_plots.py"],
-    "evaluation/dance.py": ["tests/test_dance_eval.py", "tests/test_hostile_eval.py", "tests/test_pinned_round4_dance.py",
+    "evaluation/dance.py": ["tests/test_pinned_round5_dance_eval.py", "tests/test_dance_eval.py", "tests/test_hostile_eval.py", "tests/test_pinned_round4_dance.py",
                             "tests/test_dance_registry.py", "tests/test_aist_names.py"],
     "evaluation/dance_metrics.py": ["tests/test_dance_registry.py", "tests/test_dance_eval.py",
                                     "tests/test_hostile_eval.py", "tests/test_pinned_round4_dance.py"],
