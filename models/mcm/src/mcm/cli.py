@@ -213,6 +213,23 @@ def eval_group() -> None:
     """The paper's evaluations: music-to-dance on AIST++ (aist), co-speech on BEAT2 (beat2), text-to-motion (t2m)."""
 
 
+def _sampling_options(command):
+    """The options ``mcm eval aist`` and ``mcm eval beat2`` share: replications, seed and sampling."""
+    options = [
+        click.option("--replications", default=1, show_default=True, type=_COUNT),
+        click.option("--seed", default=0, show_default=True, type=click.IntRange(min=0)),
+        click.option("--window", type=_COUNT, help="Frames per window [default: the config's max_frames]."),
+        click.option("--overlap", type=click.IntRange(min=0), help="Frames shared by consecutive windows [default: window // 2]."),
+        click.option("--steps", type=_COUNT, help="DDIM steps [default: the config's]."),
+        click.option("--guidance-text", type=FINITE),
+        click.option("--guidance-audio", type=FINITE),
+        click.option("--device", default="cpu", show_default=True),
+    ]
+    for option in reversed(options):  # decorators apply bottom-up: keep the --help order
+        command = option(command)
+    return command
+
+
 @eval_group.command("aist")
 @click.option("--data", "data_dir", required=True, type=click.Path(exists=True, file_okay=False), help="Converted AIST++ folder.")
 @click.option("--checkpoint", type=click.Path(exists=True, dir_okay=False), help="Control (or text) checkpoint.")
@@ -224,14 +241,7 @@ def eval_group() -> None:
 @click.option("--caption", help="One caption for every clip [default: each clip's first texts/ caption].")
 @click.option("--reference", type=click.Choice(["hml263", "joints60"]), default="hml263", show_default=True, help="Bank: the clips' features decoded like the samples, or the 60-FPS capture joints.")
 @click.option("--bank", type=click.Choice(["all", "evaluated"]), default="all", show_default=True, help="Bank clips: every clip of the folder (Bailando) or the evaluated clips only.")
-@click.option("--replications", default=1, show_default=True, type=_COUNT)
-@click.option("--seed", default=0, show_default=True, type=click.IntRange(min=0))
-@click.option("--window", type=_COUNT, help="Frames per window [default: the config's max_frames].")
-@click.option("--overlap", type=click.IntRange(min=0), help="Frames shared by consecutive windows [default: window // 2].")
-@click.option("--steps", type=_COUNT, help="DDIM steps [default: the config's].")
-@click.option("--guidance-text", type=FINITE)
-@click.option("--guidance-audio", type=FINITE)
-@click.option("--device", default="cpu", show_default=True)
+@_sampling_options
 def eval_aist_command(data_dir, checkpoint, ground_truth, out_dir, overwrite, splits, music_dir, caption, reference, bank,
                       replications, seed, window, overlap, steps, guidance_text, guidance_audio, device):
     """Full-length dances for every clip of the splits, scored with FID_k/FID_g/Div_k/Div_g/BAS (Bailando)."""
@@ -290,14 +300,7 @@ def _eval_sampler(data_dir, checkpoint, provenance: dict, *, window, overlap, st
 @click.option("--split", "splits", multiple=True, default=("test",), show_default=True, help="Split list(s) to evaluate; repeat.")
 @click.option("--caption", help="One caption for every clip [default: each clip's first texts/ caption].")
 @click.option("--fix", "fixes", multiple=True, help="Remove a reference quirk (names: motionkit eval --help).")
-@click.option("--replications", default=1, show_default=True, type=_COUNT)
-@click.option("--seed", default=0, show_default=True, type=click.IntRange(min=0))
-@click.option("--window", type=_COUNT, help="Frames per window [default: the config's max_frames].")
-@click.option("--overlap", type=click.IntRange(min=0), help="Frames shared by consecutive windows [default: window // 2].")
-@click.option("--steps", type=_COUNT, help="DDIM steps [default: the config's].")
-@click.option("--guidance-text", type=FINITE)
-@click.option("--guidance-audio", type=FINITE)
-@click.option("--device", default="cpu", show_default=True)
+@_sampling_options
 def eval_beat2_command(data_dir, checkpoint, ground_truth, out_dir, overwrite, audio_dir, semantic_dir, mean_velocity, splits,
                        caption, fixes, replications, seed, window, overlap, steps, guidance_text, guidance_audio, device):
     """Full-length co-speech motions for every clip of the splits, scored with BC / L1div (/ SRGR) at 30 FPS."""
